@@ -1,0 +1,118 @@
+# Helpers shared by every CMakeLists of the project.
+
+foreach(vendor IN LISTS BINPICK_VENDORS)
+  if(NOT vendor MATCHES "^(fastdds|cyclonedds)$")
+    message(FATAL_ERROR "BINPICK_VENDORS: unknown vendor '${vendor}' (expected fastdds, cyclonedds)")
+  endif()
+  # `cmake --build --preset <vendor>` builds this.
+  add_custom_target(${vendor}_all)
+endforeach()
+
+function(binpick_warnings target)
+  target_compile_options(${target} PRIVATE
+    $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+      # Designated initializers leave members at their defaults on purpose.
+      -Wno-missing-field-initializers>)
+  if(BINPICK_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# binpick_add_library(name SOURCES ... [PUBLIC_LIBS ...] [PRIVATE_LIBS ...])
+# A vendor-neutral static library with include/ as its public headers.
+function(binpick_add_library name)
+  cmake_parse_arguments(A "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  add_library(${name} STATIC ${A_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PUBLIC ${A_PUBLIC_LIBS} PRIVATE ${A_PRIVATE_LIBS})
+  binpick_warnings(${name})
+endfunction()
+
+# binpick_add_executable(name SOURCES ... [LIBS ...] [DIR bin|tests])
+# Compiles SOURCES once and links build/<vendor>/<DIR>/<name> for every vendor.
+function(binpick_add_executable name)
+  cmake_parse_arguments(A "" "DIR" "SOURCES;LIBS" ${ARGN})
+  if(NOT A_DIR)
+    set(A_DIR bin)
+  endif()
+  add_library(${name}_objects OBJECT ${A_SOURCES})
+  target_link_libraries(${name}_objects PUBLIC ${A_LIBS} binpick_bus_api)
+  binpick_warnings(${name}_objects)
+  foreach(vendor IN LISTS BINPICK_VENDORS)
+    add_executable(${name}.${vendor} $<TARGET_OBJECTS:${name}_objects>)
+    target_link_libraries(${name}.${vendor} PRIVATE ${A_LIBS} binpick_bus_${vendor})
+    set_target_properties(${name}.${vendor} PROPERTIES
+      OUTPUT_NAME ${name}
+      RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${vendor}/${A_DIR})
+    add_dependencies(${vendor}_all ${name}.${vendor})
+  endforeach()
+endfunction()
+
+# DDS domain ids for tests, handed out here so that no two tests share one and ctest can
+# run them in parallel. 0 is left for real cells; ids above 232 overflow the port range.
+set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN 100)
+
+# binpick_add_test(name SOURCES ... [LIBS ...] LABELS unit|integration|fault
+#                  [NEUTRAL] [CROSS] [DOMAINS n] [TIMEOUT s])
+#   NEUTRAL: no DDS; one test (label `neutral`).
+#   else:    one test per vendor (label = the vendor); with CROSS also one per vendor
+#            whose peer processes are of the other vendor (label `cross`,
+#            BINPICK_PEER_VENDOR set).
+# Each DDS test gets DOMAINS consecutive domain ids: BINPICK_TEST_DOMAIN_BASE/COUNT.
+function(binpick_add_test name)
+  cmake_parse_arguments(A "NEUTRAL;CROSS" "DOMAINS;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT A_DOMAINS)
+    set(A_DOMAINS 1)
+  endif()
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 300)
+  endif()
+  set(env
+    BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR}
+    BINPICK_BUILD_DIR=${CMAKE_BINARY_DIR}
+    BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml
+    BINPICK_INTERFACES=127.0.0.1
+    BINPICK_PEERS=127.0.0.1)
+  if(A_NEUTRAL)
+    add_executable(${name} ${A_SOURCES})
+    target_link_libraries(${name} PRIVATE ${A_LIBS} GTest::gtest_main)
+    binpick_warnings(${name})
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES LABELS "neutral;${A_LABELS}" TIMEOUT ${A_TIMEOUT}
+      ENVIRONMENT "${env}")
+    return()
+  endif()
+  binpick_add_executable(${name} SOURCES ${A_SOURCES} LIBS ${A_LIBS} GTest::gtest_main DIR tests)
+  foreach(vendor IN LISTS BINPICK_VENDORS)
+    set(variants "${vendor}:${vendor}")
+    if(A_CROSS)
+      foreach(peer IN LISTS BINPICK_VENDORS)
+        if(NOT peer STREQUAL vendor)
+          list(APPEND variants "${vendor}:${peer}")
+        endif()
+      endforeach()
+    endif()
+    foreach(variant IN LISTS variants)
+      string(REPLACE ":" ";" pair ${variant})
+      list(GET pair 1 peer)
+      if(peer STREQUAL vendor)
+        set(test_name ${name}.${vendor})
+        set(group ${vendor})
+      else()
+        set(test_name ${name}.${vendor}-to-${peer})
+        set(group cross)
+      endif()
+      get_property(base GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
+      math(EXPR next "${base} + ${A_DOMAINS}")
+      if(next GREATER 232)
+        message(FATAL_ERROR "binpick_add_test(${name}): out of DDS domain ids")
+      endif()
+      set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
+      add_test(NAME ${test_name} COMMAND ${name}.${vendor})
+      set_tests_properties(${test_name} PROPERTIES
+        LABELS "${group};${A_LABELS}" TIMEOUT ${A_TIMEOUT}
+        ENVIRONMENT "${env};BINPICK_PEER_VENDOR=${peer};BINPICK_TEST_DOMAIN_BASE=${base};BINPICK_TEST_DOMAIN_COUNT=${A_DOMAINS}")
+    endforeach()
+  endforeach()
+endfunction()

@@ -1,0 +1,4 @@
+add_subdirectory(msg)
+add_subdirectory(log)
+add_subdirectory(config)
+add_subdirectory(bus)

@@ -1,0 +1,41 @@
+// Child processes for multi-process tests: spawn, read their stdout line by line with a
+// deadline, SIGKILL them (cleaning the Fast DDS shared-memory files a killed process leaves).
+#pragma once
+
+#include <sys/types.h>
+
+#include <chrono>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace binpick::testkit {
+
+class Child {
+ public:
+  // Starts `path` with `args`; its stdout is readable with read_line(), stderr is inherited.
+  Child(const std::string& path, const std::vector<std::string>& args);
+  ~Child();  // kills the child if it still runs
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  // The next line of the child's stdout, without the newline; nullopt on timeout or EOF.
+  std::optional<std::string> read_line(std::chrono::milliseconds timeout);
+  // Reads lines until one equals `line`; false on timeout or EOF.
+  bool wait_for_line(const std::string& line, std::chrono::milliseconds timeout);
+  // SIGKILL, reap, and clean the shared-memory files it may have left.
+  void kill_hard();
+  // Waits for the child to exit; its exit code, or nullopt on timeout (then it is killed).
+  std::optional<int> wait_exit(std::chrono::milliseconds timeout);
+  pid_t pid() const { return pid_; }
+
+ private:
+  pid_t pid_ = -1;
+  int stdout_fd_ = -1;
+  std::string buffer_;
+};
+
+// Removes Fast DDS shared-memory segments of dead processes (`fastdds shm clean`).
+void clean_shared_memory();
+
+}  // namespace binpick::testkit
