@@ -10,7 +10,7 @@
 
 #include "binpick/bus/bus.hpp"
 #include "binpick/testing/env.hpp"
-#include "binpick/testing/process.hpp"
+#include "binpick/process/child.hpp"
 #include "binpick/testing/samples.hpp"
 #include "echo_topics.hpp"
 
@@ -47,8 +47,8 @@ class Interop : public ::testing::Test {
         bus::ParticipantOptions{.domain_id = domain_, .name = "driver", .qos = testkit::qos_config()});
   }
 
-  std::unique_ptr<testkit::Child> start_peer(const std::string& mode) {
-    auto child = std::make_unique<testkit::Child>(
+  std::unique_ptr<process::Child> start_peer(const std::string& mode) {
+    auto child = std::make_unique<process::Child>(
         testkit::binary_path(testkit::peer_vendor(), "tests", "binpick-bus-peer"),
         std::vector<std::string>{mode, std::to_string(domain_)});
     EXPECT_TRUE(child->wait_for_line("ready", 20s)) << "peer " << mode << " did not start";

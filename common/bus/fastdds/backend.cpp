@@ -337,7 +337,7 @@ BINPICK_FAST_SUPPORT_IN(msg::sim, ::binpick::sim, World, "binpick::sim::World")
 }  // namespace detail
 
 Participant::Participant(const ParticipantOptions& options)
-    : qos_(options.qos),
+    : qos_((detail::keep_large_allocations_warm(), options.qos)),
       domain_id_(options.domain_id),
       impl_(std::make_unique<detail::ParticipantImpl>(options)) {}
 Participant::~Participant() = default;

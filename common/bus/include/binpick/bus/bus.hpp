@@ -103,6 +103,8 @@ class Signal {
 
 }  // namespace detail
 
+// The first Participant of a process tunes glibc's allocator for large samples
+// (see system_limits.hpp: keep_large_allocations_warm).
 class Participant {
  public:
   explicit Participant(const ParticipantOptions& options);
@@ -181,6 +183,8 @@ class Subscriber {
     while (impl_->take_next(&sample)) out.push_back(std::move(sample));
     return out;
   }
+  // Takes the next sample into `sample`, reusing its buffers; false when none is left.
+  bool take_into(T& sample) { return impl_->take_next(&sample); }
   std::optional<T> take_one() {
     T sample;
     if (impl_->take_next(&sample)) return sample;

@@ -1,5 +1,6 @@
-// Child processes for multi-process tests: spawn, read their stdout line by line with a
-// deadline, SIGKILL them (cleaning the Fast DDS shared-memory files a killed process leaves).
+// Child processes (multi-process tests, benchmarks, the supervisor): spawn, read their
+// stdout line by line with a deadline, SIGKILL them and clean the Fast DDS shared-memory
+// files a killed process leaves behind.
 #pragma once
 
 #include <sys/types.h>
@@ -9,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace binpick::testkit {
+namespace binpick::process {
 
 class Child {
  public:
@@ -38,4 +39,4 @@ class Child {
 // Removes Fast DDS shared-memory segments of dead processes (`fastdds shm clean`).
 void clean_shared_memory();
 
-}  // namespace binpick::testkit
+}  // namespace binpick::process

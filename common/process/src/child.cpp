@@ -1,4 +1,4 @@
-#include "binpick/testing/process.hpp"
+#include "binpick/process/child.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -13,7 +13,7 @@
 
 extern char** environ;
 
-namespace binpick::testkit {
+namespace binpick::process {
 
 Child::Child(const std::string& path, const std::vector<std::string>& args) {
   int fds[2];
@@ -101,4 +101,4 @@ void clean_shared_memory() {
   [[maybe_unused]] const int rc = std::system("fastdds shm clean >/dev/null 2>&1");
 }
 
-}  // namespace binpick::testkit
+}  // namespace binpick::process
