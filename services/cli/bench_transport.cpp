@@ -29,7 +29,8 @@ constexpr auto reply_timeout = 2s;
 
 bus::Participant make_participant(const TransportBenchOptions& o, const std::string& name) {
   const auto path = o.qos_path.empty() ? bus::default_qos_path() : o.qos_path;
-  return bus::Participant({.domain_id = o.domain_id, .name = name, .qos = bus::load_qos_config(path)});
+  return bus::Participant(
+      {.domain_id = o.domain_id, .name = name, .qos = bus::load_qos_config(path)});
 }
 
 // A stereo pair of `bytes` in all: two mono images of bytes/2 each.
@@ -78,10 +79,11 @@ std::string join_sizes(const std::vector<std::uint32_t>& sizes) {
 }
 
 std::vector<std::string> role_args(const TransportBenchOptions& o, const std::string& role) {
-  std::vector<std::string> args{"bench",     "transport", "--role",
-                                role,        "--domain",  std::to_string(o.domain_id),
-                                "--samples", std::to_string(o.samples), "--sizes",
-                                join_sizes(o.sizes_bytes)};
+  std::vector<std::string> args{"bench",     "transport",
+                                "--role",    role,
+                                "--domain",  std::to_string(o.domain_id),
+                                "--samples", std::to_string(o.samples),
+                                "--sizes",   join_sizes(o.sizes_bytes)};
   if (!o.qos_path.empty()) {
     args.push_back("--qos");
     args.push_back(o.qos_path);
@@ -139,8 +141,8 @@ void write_json(const std::string& path, const std::vector<RoundTripResult>& res
 int run_transport_echo(const TransportBenchOptions& o) {
   auto participant = make_participant(o, "bench-echo");
   bus::Publisher<msg::StereoFrame> pong(participant, pong_topic);
-  bus::Subscriber<msg::StereoFrame> ping(participant, ping_topic,
-                                         {.on_data = [&](const msg::StereoFrame& f) { pong.write(f); }});
+  bus::Subscriber<msg::StereoFrame> ping(
+      participant, ping_topic, {.on_data = [&](const msg::StereoFrame& f) { pong.write(f); }});
   std::cout << "ready" << std::endl;
   // Runs until the parent kills it.
   for (;;) std::this_thread::sleep_for(1h);
@@ -216,7 +218,8 @@ int run_transport_bench(const TransportBenchOptions& o) {
     }
   }
   // Same flavour first, then across.
-  std::stable_partition(pairs.begin(), pairs.end(), [](const auto& p) { return p.first == p.second; });
+  std::stable_partition(pairs.begin(), pairs.end(),
+                        [](const auto& p) { return p.first == p.second; });
 
   std::vector<RoundTripResult> results;
   for (const auto& [pub, sub] : pairs) {
@@ -228,11 +231,12 @@ int run_transport_bench(const TransportBenchOptions& o) {
   std::map<std::uint32_t, double> memcpy_us;
   for (const auto bytes : o.sizes_bytes) memcpy_us[bytes] = memcpy_median_us(bytes, o.samples);
 
-  std::cout << "\nRound trip of one StereoFrame sample (shipped QoS profile 'image'), "
-            << o.samples << " samples each\n\n"
+  std::cout << "\nRound trip of one StereoFrame sample (shipped QoS profile 'image'), " << o.samples
+            << " samples each\n\n"
             << std::left << std::setw(12) << "pub" << std::setw(12) << "sub" << std::right
-            << std::setw(10) << "bytes" << std::setw(13) << "median_us" << std::setw(11)
-            << "p99_us" << std::setw(7) << "lost" << "\n";
+            << std::setw(10) << "bytes" << std::setw(13) << "median_us" << std::setw(11) << "p99_us"
+            << std::setw(7) << "lost"
+            << "\n";
   std::cout << std::fixed << std::setprecision(1);
   for (const auto& r : results) {
     std::cout << std::left << std::setw(12) << r.pub << std::setw(12) << r.sub << std::right

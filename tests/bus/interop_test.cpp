@@ -5,12 +5,12 @@
 #include <atomic>
 #include <chrono>
 #include <map>
-#include <thread>
 #include <numeric>
+#include <thread>
 
 #include "binpick/bus/bus.hpp"
-#include "binpick/testing/env.hpp"
 #include "binpick/process/child.hpp"
+#include "binpick/testing/env.hpp"
 #include "binpick/testing/samples.hpp"
 #include "echo_topics.hpp"
 
@@ -43,8 +43,8 @@ class Interop : public ::testing::Test {
  protected:
   void SetUp() override {
     domain_ = testkit::next_domain();
-    participant_ = std::make_unique<bus::Participant>(
-        bus::ParticipantOptions{.domain_id = domain_, .name = "driver", .qos = testkit::qos_config()});
+    participant_ = std::make_unique<bus::Participant>(bus::ParticipantOptions{
+        .domain_id = domain_, .name = "driver", .qos = testkit::qos_config()});
   }
 
   std::unique_ptr<process::Child> start_peer(const std::string& mode) {
@@ -71,12 +71,12 @@ class Interop : public ::testing::Test {
 TEST_F(Interop, EveryTopicTypeRoundTripsFieldForField) {
   auto peer = start_peer("echo");
   std::uint64_t seed = 1000;
-#define BINPICK_CHECK_ROUND_TRIP(Type, Name)                           \
-  {                                                                    \
-    const auto sent = testkit::make_sample<Type>(seed += 100);         \
-    const auto got = round_trip<Type>(#Name, sent);                    \
-    ASSERT_TRUE(got.has_value()) << #Name << ": no echo";              \
-    EXPECT_EQ(*got, sent) << #Name << " changed on the way";           \
+#define BINPICK_CHECK_ROUND_TRIP(Type, Name)                   \
+  {                                                            \
+    const auto sent = testkit::make_sample<Type>(seed += 100); \
+    const auto got = round_trip<Type>(#Name, sent);            \
+    ASSERT_TRUE(got.has_value()) << #Name << ": no echo";      \
+    EXPECT_EQ(*got, sent) << #Name << " changed on the way";   \
   }
   BINPICK_ECHO_TYPES(BINPICK_CHECK_ROUND_TRIP)
 #undef BINPICK_CHECK_ROUND_TRIP
@@ -86,9 +86,8 @@ TEST_F(Interop, EveryTopicTypeRoundTripsFieldForField) {
 // `window` in flight, and checks that every one comes back intact.
 void stream_frames(bus::Participant& participant, std::uint32_t width, std::uint32_t height,
                    int count, int window) {
-  bus::Publisher<msg::StereoFrame> ping(participant,
-                                        testkit::echo_topic<msg::StereoFrame>("StereoFrame", true),
-                                        testkit::echo_qos());
+  bus::Publisher<msg::StereoFrame> ping(
+      participant, testkit::echo_topic<msg::StereoFrame>("StereoFrame", true), testkit::echo_qos());
   bus::Subscriber<msg::StereoFrame> pong(
       participant, testkit::echo_topic<msg::StereoFrame>("StereoFrame", false), {},
       testkit::echo_qos());
@@ -164,20 +163,19 @@ TEST_F(Interop, LateJoinerGetsLastStateOfEachInstance) {
 TEST_F(Interop, KilledPublisherIsReportedNotAlive) {
   auto peer = start_peer("heartbeat");
   std::atomic<int> loss_reports{0};
-  bus::Subscriber<msg::Heartbeat> heartbeat(
-      *participant_, bus::topics::heartbeat,
-      {.on_data = [](const msg::Heartbeat&) {},
-       .on_liveliness =
-           [&](const bus::LivelinessStatus& s) {
-             if (s.alive_count_change < 0) ++loss_reports;
-           }});
+  bus::Subscriber<msg::Heartbeat> heartbeat(*participant_, bus::topics::heartbeat,
+                                            {.on_data = [](const msg::Heartbeat&) {},
+                                             .on_liveliness =
+                                                 [&](const bus::LivelinessStatus& s) {
+                                                   if (s.alive_count_change < 0) ++loss_reports;
+                                                 }});
   ASSERT_TRUE(heartbeat.wait_for_liveliness([](const auto& s) { return s.alive_count == 1; }, 15s));
   const auto killed = std::chrono::steady_clock::now();
   peer->kill_hard();
   // Lease 1 s; the bound is generous so that two busy cores do not make it flaky.
   ASSERT_TRUE(heartbeat.wait_for_liveliness([](const auto& s) { return s.alive_count == 0; }, 5s));
-  const auto seen_ms =
-      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - killed);
+  const auto seen_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+      std::chrono::steady_clock::now() - killed);
   std::cout << "liveliness loss seen after " << seen_ms.count() << " ms\n";
   EXPECT_GE(loss_reports.load(), 1) << "the listener was not told";
 }

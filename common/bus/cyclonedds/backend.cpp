@@ -7,10 +7,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "system_limits.hpp"
 #include "binpick/bus/bus.hpp"
 #include "binpick/log/log.hpp"
 #include "convert.hpp"
+#include "system_limits.hpp"
 
 namespace binpick::bus {
 namespace detail {
@@ -50,16 +50,15 @@ class Qos {
                                                                 : DDS_RELIABILITY_BEST_EFFORT,
                          DDS_SECS(1));
     dds_qset_history(qos_,
-                     p.history == History::keep_last ? DDS_HISTORY_KEEP_LAST
-                                                     : DDS_HISTORY_KEEP_ALL,
+                     p.history == History::keep_last ? DDS_HISTORY_KEEP_LAST : DDS_HISTORY_KEEP_ALL,
                      p.depth);
     dds_qset_durability(qos_, p.durability == Durability::volatile_
                                   ? DDS_DURABILITY_VOLATILE
                                   : DDS_DURABILITY_TRANSIENT_LOCAL);
     dds_qset_deadline(qos_, to_duration(p.deadline));
     dds_qset_liveliness(qos_, DDS_LIVELINESS_AUTOMATIC, to_duration(p.liveliness_lease));
-    dds_qset_ownership(qos_, p.ownership == Ownership::shared ? DDS_OWNERSHIP_SHARED
-                                                              : DDS_OWNERSHIP_EXCLUSIVE);
+    dds_qset_ownership(
+        qos_, p.ownership == Ownership::shared ? DDS_OWNERSHIP_SHARED : DDS_OWNERSHIP_EXCLUSIVE);
     if (writer) dds_qset_ownership_strength(qos_, p.ownership_strength);
     if (p.history == History::keep_all) dds_qset_resource_limits(qos_, 5000, 10, 500);
     // Plain XCDR1 only: what Fast DDS 2.9 speaks for @final types.
@@ -104,8 +103,7 @@ std::string domain_xml(const TransportSettings& t) {
     << "B</WhcHigh></Watermarks></Internal>";
   // Protocol trace for diagnosing interop: BINPICK_CYCLONE_TRACE=<file>.
   if (const char* trace = std::getenv("BINPICK_CYCLONE_TRACE")) {
-    x << "<Tracing><Verbosity>finest</Verbosity><OutputFile>" << trace
-      << "</OutputFile></Tracing>";
+    x << "<Tracing><Verbosity>finest</Verbosity><OutputFile>" << trace << "</OutputFile></Tracing>";
   }
   x << "</Domain></CycloneDDS>";
   return x.str();
@@ -154,7 +152,8 @@ class ParticipantImpl {
  public:
   explicit ParticipantImpl(const ParticipantOptions& options) : domain_id_(options.domain_id) {
     Domains::instance().acquire(domain_id_, options.qos.transport);
-    participant_ = dds_create_participant(static_cast<dds_domainid_t>(domain_id_), nullptr, nullptr);
+    participant_ =
+        dds_create_participant(static_cast<dds_domainid_t>(domain_id_), nullptr, nullptr);
     if (participant_ < 0) {
       Domains::instance().release(domain_id_);
       throw std::runtime_error("Cyclone DDS: cannot create a participant on domain " +
@@ -174,9 +173,11 @@ class ParticipantImpl {
       }
       return it->second.second;
     }
-    const auto topic = dds_create_topic(participant_, type.descriptor, name.c_str(), nullptr, nullptr);
+    const auto topic =
+        dds_create_topic(participant_, type.descriptor, name.c_str(), nullptr, nullptr);
     if (topic < 0) {
-      throw std::runtime_error("Cyclone DDS: cannot create topic " + name + ": " + error_text(topic));
+      throw std::runtime_error("Cyclone DDS: cannot create topic " + name + ": " +
+                               error_text(topic));
     }
     topics_.emplace(name, std::make_pair(&type, topic));
     return topic;
@@ -317,10 +318,10 @@ std::unique_ptr<ReaderImpl> make_reader(ParticipantImpl& participant, const std:
   return std::make_unique<CycloneReader>(participant, topic, type, qos, events);
 }
 
-#define BINPICK_CYC_SUPPORT_IN(DomainNs, CName, Name)                         \
-  template <>                                                                \
-  const TypeSupport& type_support<DomainNs::Name>() {                        \
-    return make_type_support<DomainNs::Name, CName>(&CName##_desc);          \
+#define BINPICK_CYC_SUPPORT_IN(DomainNs, CName, Name)               \
+  template <>                                                       \
+  const TypeSupport& type_support<DomainNs::Name>() {               \
+    return make_type_support<DomainNs::Name, CName>(&CName##_desc); \
   }
 #define BINPICK_CYC_SUPPORT(Name) BINPICK_CYC_SUPPORT_IN(msg, binpick_##Name, Name)
 BINPICK_TOPIC_TYPES(BINPICK_CYC_SUPPORT)

@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "convert_common.hpp"
 #include "binpick.h"
 #include "binpick/msg/fields.hpp"
 #include "binpick/msg/types.hpp"
+#include "convert_common.hpp"
 #include "sim.h"
 
 namespace binpick::bus::cyc {
@@ -34,8 +34,8 @@ class Arena {
   std::vector<std::unique_ptr<std::byte[]>> blocks_;
 };
 
-#define BINPICK_CYC_DECLARE_IN(DomainNs, CName, Name)               \
-  void to_c(const DomainNs::Name& d, CName& c, Arena& arena);     \
+#define BINPICK_CYC_DECLARE_IN(DomainNs, CName, Name)         \
+  void to_c(const DomainNs::Name& d, CName& c, Arena& arena); \
   void from_c(const CName& c, DomainNs::Name& d);
 #define BINPICK_CYC_DECLARE(Name) BINPICK_CYC_DECLARE_IN(msg, binpick_##Name, Name)
 BINPICK_NESTED_STRUCTS(BINPICK_CYC_DECLARE)

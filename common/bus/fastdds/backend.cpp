@@ -1,4 +1,8 @@
 // Fast DDS 2.9 backend of the bus.
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -9,20 +13,16 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
-
 #include <map>
 #include <mutex>
 #include <stdexcept>
 
-#include "system_limits.hpp"
 #include "binpick/bus/bus.hpp"
 #include "binpick/log/log.hpp"
 #include "binpickPubSubTypes.h"
 #include "convert.hpp"
 #include "simPubSubTypes.h"
+#include "system_limits.hpp"
 
 namespace fdds = eprosima::fastdds::dds;
 namespace frtps = eprosima::fastrtps::rtps;
@@ -73,7 +73,7 @@ class Scratch {
 eprosima::fastrtps::Duration_t to_duration(std::chrono::nanoseconds ns) {
   if (ns.count() <= 0) return eprosima::fastrtps::c_TimeInfinite;
   return eprosima::fastrtps::Duration_t(static_cast<int32_t>(ns.count() / 1000000000),
-                         static_cast<uint32_t>(ns.count() % 1000000000));
+                                        static_cast<uint32_t>(ns.count() % 1000000000));
 }
 
 template <class Qos>
@@ -84,8 +84,9 @@ void apply_common(const QosProfile& p, Qos& q) {
   q.history().kind =
       p.history == History::keep_last ? fdds::KEEP_LAST_HISTORY_QOS : fdds::KEEP_ALL_HISTORY_QOS;
   q.history().depth = p.depth;
-  q.durability().kind = p.durability == Durability::volatile_ ? fdds::VOLATILE_DURABILITY_QOS
-                                                              : fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+  q.durability().kind = p.durability == Durability::volatile_
+                            ? fdds::VOLATILE_DURABILITY_QOS
+                            : fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
   q.deadline().period = to_duration(p.deadline);
   q.liveliness().kind = fdds::AUTOMATIC_LIVELINESS_QOS;
   q.liveliness().lease_duration = to_duration(p.liveliness_lease);
@@ -221,7 +222,8 @@ class FastWriter final : public WriterImpl {
     // Synchronous publishing: the lowest latency; write() hands the sample to the transports.
     wqos.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
     writer_ = p.publisher()->create_datawriter(p.topic(topic, type), wqos);
-    if (writer_ == nullptr) throw std::runtime_error("Fast DDS: cannot create a writer on " + topic);
+    if (writer_ == nullptr)
+      throw std::runtime_error("Fast DDS: cannot create a writer on " + topic);
   }
   ~FastWriter() override { participant_.publisher()->delete_datawriter(writer_); }
 
@@ -258,7 +260,8 @@ class FastReader final : public ReaderImpl, private fdds::DataReaderListener {
     apply_common(qos, rqos);
     reader_ = p.subscriber()->create_datareader(p.topic(topic, type), rqos, this,
                                                 fdds::StatusMask::all());
-    if (reader_ == nullptr) throw std::runtime_error("Fast DDS: cannot create a reader on " + topic);
+    if (reader_ == nullptr)
+      throw std::runtime_error("Fast DDS: cannot create a reader on " + topic);
   }
   ~FastReader() override {
     reader_->set_listener(nullptr);
@@ -296,8 +299,8 @@ class FastReader final : public ReaderImpl, private fdds::DataReaderListener {
     events_.matched({s.current_count, s.total_count});
   }
   void on_liveliness_changed(fdds::DataReader*, const fdds::LivelinessChangedStatus& s) override {
-    events_.liveliness({s.alive_count, s.not_alive_count, s.alive_count_change,
-                        s.not_alive_count_change});
+    events_.liveliness(
+        {s.alive_count, s.not_alive_count, s.alive_count_change, s.not_alive_count_change});
   }
   void on_requested_deadline_missed(fdds::DataReader*,
                                     const fdds::RequestedDeadlineMissedStatus& s) override {
@@ -325,9 +328,9 @@ std::unique_ptr<ReaderImpl> make_reader(ParticipantImpl& participant, const std:
   return std::make_unique<FastReader>(participant, topic, type, qos, events);
 }
 
-#define BINPICK_FAST_SUPPORT_IN(DomainNs, IdlNs, Name, IdlName)                          \
-  template <>                                                                           \
-  const TypeSupport& type_support<DomainNs::Name>() {                                   \
+#define BINPICK_FAST_SUPPORT_IN(DomainNs, IdlNs, Name, IdlName)                              \
+  template <>                                                                                \
+  const TypeSupport& type_support<DomainNs::Name>() {                                        \
     return make_type_support<DomainNs::Name, IdlNs::Name, IdlNs::Name##PubSubType>(IdlName); \
   }
 #define BINPICK_FAST_SUPPORT(Name) BINPICK_FAST_SUPPORT_IN(msg, ::binpick, Name, "binpick::" #Name)

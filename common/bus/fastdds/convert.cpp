@@ -4,12 +4,10 @@ namespace binpick::bus::fast {
 
 #define BINPICK_FAST_TO(f) to_fast(d.f, g.f());
 #define BINPICK_FAST_FROM(f) from_fast(g.f(), d.f);
-#define BINPICK_FAST_DEFINE_IN(DomainNs, IdlNs, Name)                 \
-  void to_fast(const DomainNs::Name& d, IdlNs::Name& g) {             \
-    BINPICK_FIELDS_##Name(BINPICK_FAST_TO)                            \
-  }                                                                   \
-  void from_fast(const IdlNs::Name& g, DomainNs::Name& d) {           \
-    BINPICK_FIELDS_##Name(BINPICK_FAST_FROM)                          \
+#define BINPICK_FAST_DEFINE_IN(DomainNs, IdlNs, Name)                                              \
+  void to_fast(const DomainNs::Name& d, IdlNs::Name& g) { BINPICK_FIELDS_##Name(BINPICK_FAST_TO) } \
+  void from_fast(const IdlNs::Name& g, DomainNs::Name& d) {                                        \
+    BINPICK_FIELDS_##Name(BINPICK_FAST_FROM)                                                       \
   }
 #define BINPICK_FAST_DEFINE(Name) BINPICK_FAST_DEFINE_IN(msg, ::binpick, Name)
 

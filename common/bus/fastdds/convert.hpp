@@ -4,10 +4,10 @@
 #include <string>
 #include <vector>
 
-#include "convert_common.hpp"
 #include "binpick.h"
 #include "binpick/msg/fields.hpp"
 #include "binpick/msg/types.hpp"
+#include "convert_common.hpp"
 #include "sim.h"
 
 namespace binpick::bus::fast {
@@ -16,8 +16,8 @@ using detail::Enum;
 using detail::Scalar;
 
 // Declared first so that the sequence templates below find every struct overload.
-#define BINPICK_FAST_DECLARE(Name)                          \
-  void to_fast(const msg::Name& d, ::binpick::Name& g);   \
+#define BINPICK_FAST_DECLARE(Name)                      \
+  void to_fast(const msg::Name& d, ::binpick::Name& g); \
   void from_fast(const ::binpick::Name& g, msg::Name& d);
 BINPICK_NESTED_STRUCTS(BINPICK_FAST_DECLARE)
 BINPICK_TOPIC_TYPES(BINPICK_FAST_DECLARE)

@@ -7,6 +7,7 @@
 
 #include "binpick/bus/qos.hpp"
 #include "binpick/config/config.hpp"
+#include "binpick/log/log.hpp"
 
 namespace binpick::bus {
 namespace {
@@ -15,9 +16,9 @@ constexpr const char* required_profiles[] = {"image",     "command", "result", "
                                              "heartbeat", "event",   "world"};
 
 QosProfile read_profile(const std::string& name, const config::Value& value) {
-  const auto m = value.as_map({"reliability", "history", "depth", "durability", "deadline_ms",
-                               "liveliness_lease_ms", "ownership", "ownership_strength",
-                               "max_sample_bytes"});
+  const auto m =
+      value.as_map({"reliability", "history", "depth", "durability", "deadline_ms",
+                    "liveliness_lease_ms", "ownership", "ownership_strength", "max_sample_bytes"});
   QosProfile p;
   p.name = name;
   p.reliability = m.required("reliability").as_choice({"reliable", "best_effort"}) == 0
@@ -33,8 +34,8 @@ QosProfile read_profile(const std::string& name, const config::Value& value) {
   p.liveliness_lease =
       std::chrono::milliseconds(m.get("liveliness_lease_ms", std::int64_t{0}, 0, 3600000));
   if (const auto v = m.optional("ownership")) {
-    p.ownership = v->as_choice({"shared", "exclusive"}) == 0 ? Ownership::shared
-                                                             : Ownership::exclusive;
+    p.ownership =
+        v->as_choice({"shared", "exclusive"}) == 0 ? Ownership::shared : Ownership::exclusive;
   }
   p.ownership_strength =
       static_cast<std::int32_t>(m.get("ownership_strength", std::int64_t{0}, 0, 1000000));
@@ -69,7 +70,10 @@ TransportSettings read_transport(const config::Map& m) {
   t.fragment_bytes =
       static_cast<std::uint32_t>(m.get("fragment_bytes", std::int64_t{16000}, 1024, 65000));
   if (t.fragment_bytes > t.max_message_bytes) {
-    m.required("fragment_bytes").fail("must not exceed max_message_bytes");
+    // fragment_bytes may be left at its default; then the key the file does set is wrong.
+    if (const auto v = m.optional("fragment_bytes")) v->fail("must not exceed max_message_bytes");
+    m.required("max_message_bytes")
+        .fail("must be at least fragment_bytes (" + std::to_string(t.fragment_bytes) + ")");
   }
   t.writer_high_watermark_bytes = mib(m.get("writer_high_watermark_mib", std::int64_t{8}, 1, 1024));
   t.writer_heartbeat_ms =
@@ -82,7 +86,9 @@ std::vector<std::string> split_list(const std::string& text) {
   std::stringstream s(text);
   std::string item;
   while (std::getline(s, item, ',')) {
-    if (!item.empty()) out.push_back(item);
+    const auto first = item.find_first_not_of(" \t");
+    if (first == std::string::npos) continue;
+    out.push_back(item.substr(first, item.find_last_not_of(" \t") - first + 1));
   }
   return out;
 }
@@ -99,17 +105,16 @@ QosConfig load_qos_config(const std::string& path) {
   const auto doc = config::load_file(path).as_map({"profiles", "transport"});
   QosConfig out;
   const auto profiles = doc.required("profiles");
-  const auto pm = profiles.as_map({"image", "command", "result", "state", "heartbeat", "event",
-                                   "world"});
+  const auto pm =
+      profiles.as_map({"image", "command", "result", "state", "heartbeat", "event", "world"});
   for (const auto* name : required_profiles) {
     out.profiles.emplace(name, read_profile(name, pm.required(name)));
   }
   if (const auto t = doc.optional("transport")) {
-    out.transport = read_transport(t->as_map({"interfaces", "peers", "max_participants_per_host",
-                                              "shared_memory", "shm_segment_mib",
-                                              "socket_buffer_mib", "max_message_bytes",
-                                              "fragment_bytes", "writer_high_watermark_mib",
-                                              "writer_heartbeat_ms"}));
+    out.transport = read_transport(
+        t->as_map({"interfaces", "peers", "max_participants_per_host", "shared_memory",
+                   "shm_segment_mib", "socket_buffer_mib", "max_message_bytes", "fragment_bytes",
+                   "writer_high_watermark_mib", "writer_heartbeat_ms"}));
   }
   apply_environment(out.transport);
   return out;
@@ -118,7 +123,16 @@ QosConfig load_qos_config(const std::string& path) {
 void apply_environment(TransportSettings& transport) {
   if (const char* v = std::getenv("BINPICK_INTERFACES")) transport.interfaces = split_list(v);
   if (const char* v = std::getenv("BINPICK_PEERS")) transport.peers = split_list(v);
-  if (const char* v = std::getenv("BINPICK_SHM")) transport.shared_memory = std::string(v) != "0";
+  if (const char* v = std::getenv("BINPICK_SHM")) {
+    const std::string text(v);
+    if (text == "0" || text == "off" || text == "false") {
+      transport.shared_memory = false;
+    } else if (text == "1" || text == "on" || text == "true") {
+      transport.shared_memory = true;
+    } else {
+      LOG_WARN << "BINPICK_SHM='" << text << "' is not 0/1/on/off/true/false; ignored";
+    }
+  }
 }
 
 std::string default_qos_path() {

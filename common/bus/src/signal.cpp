@@ -25,8 +25,8 @@ bool Signal::wait_until(const std::function<bool()>& ready, std::chrono::nanosec
   while (!ready()) {
     const auto now = std::chrono::steady_clock::now();
     if (now >= deadline) return false;
-    state_->cv.wait_for(lock, std::min<std::chrono::nanoseconds>(deadline - now,
-                                                                 std::chrono::milliseconds(20)));
+    state_->cv.wait_for(
+        lock, std::min<std::chrono::nanoseconds>(deadline - now, std::chrono::milliseconds(20)));
   }
   return true;
 }

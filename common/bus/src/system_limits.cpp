@@ -3,8 +3,8 @@
 #include <malloc.h>
 
 #include <atomic>
-#include <mutex>
 #include <fstream>
+#include <mutex>
 
 #include "binpick/log/log.hpp"
 
@@ -22,10 +22,9 @@ std::uint32_t usable_socket_buffer(std::uint32_t wanted, const std::string& vend
   if (limit == 0 || limit >= wanted) return wanted;
   static std::atomic<bool> warned{false};
   if (!warned.exchange(true)) {
-    LOG_WARN << vendor << ": net.core.rmem_max is " << limit << " bytes, below the "
-             << wanted << " bytes configured for socket buffers; large frames may stall "
-             << "(run 'deploy/cell deps' as root, or sysctl -w net.core.rmem_max=" << wanted
-             << ")";
+    LOG_WARN << vendor << ": net.core.rmem_max is " << limit << " bytes, below the " << wanted
+             << " bytes configured for socket buffers; large frames may stall "
+             << "(run 'deploy/cell deps' as root, or sysctl -w net.core.rmem_max=" << wanted << ")";
   }
   return limit;
 }

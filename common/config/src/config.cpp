@@ -33,10 +33,28 @@ std::string join(std::initializer_list<std::string_view> items) {
   return out;
 }
 
+// Messages are promised to be one line, but scalars and keys from the file may hold line
+// breaks (block scalars, quoted "\n").
+std::string one_line(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 template <class T>
 std::string range_text(T min, T max) {
   std::ostringstream s;
-  const bool has_min = min != std::numeric_limits<T>::lowest() && min != std::numeric_limits<T>::min();
+  const bool has_min =
+      min != std::numeric_limits<T>::lowest() && min != std::numeric_limits<T>::min();
   const bool has_max = max != std::numeric_limits<T>::max();
   if (has_min && has_max) {
     s << " in [" << min << ", " << max << "]";
@@ -51,9 +69,9 @@ std::string range_text(T min, T max) {
 }  // namespace
 
 ConfigError::ConfigError(std::string file, int line, std::string key_path, std::string problem)
-    : std::runtime_error(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " +
-                         (key_path.empty() ? std::string("(document)") : key_path) + ": " +
-                         problem),
+    : std::runtime_error(one_line(file + (line > 0 ? ":" + std::to_string(line) : std::string()) +
+                                  ": " + (key_path.empty() ? std::string("(document)") : key_path) +
+                                  ": " + problem)),
       file_(std::move(file)),
       line_(line),
       key_path_(std::move(key_path)),
@@ -126,8 +144,20 @@ std::vector<Value> Value::as_list() const {
 
 Map Value::as_map(std::initializer_list<std::string_view> allowed) const {
   if (!node_.IsMap()) fail("expected a map, got " + describe(node_));
+  std::vector<std::string> seen;
   for (const auto& item : node_) {
+    // as<std::string>() would throw a YAML exception, not a ConfigError, on such a key.
+    if (item.first.IsSequence() || item.first.IsMap()) {
+      throw ConfigError(file_, item.first.Mark().line + 1, key_path_,
+                        "expected plain keys, got " + describe(item.first) + " as a key");
+    }
     const auto key = item.first.as<std::string>();
+    // yaml-cpp keeps one of two equal keys without a word: a silently ignored setting.
+    if (std::find(seen.begin(), seen.end(), key) != seen.end()) {
+      throw ConfigError(file_, item.first.Mark().line + 1,
+                        key_path_.empty() ? key : key_path_ + "." + key, "duplicate key");
+    }
+    seen.push_back(key);
     if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
       const auto mark = item.first.Mark();
       throw ConfigError(file_, mark.line + 1, key_path_.empty() ? key : key_path_ + "." + key,

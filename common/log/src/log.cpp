@@ -32,7 +32,7 @@ std::atomic<Level>& current_level() {
 std::optional<Level> parse_level(std::string_view text) {
   if (text == "debug") return Level::debug;
   if (text == "info") return Level::info;
-  if (text == "warn" || text == "warning") return Level::warn;
+  if (text == "warn") return Level::warn;
   if (text == "error") return Level::error;
   return std::nullopt;
 }
@@ -68,7 +68,8 @@ bool enabled(Level l) { return l >= current_level().load(); }
 std::string format_line(Level level, std::uint64_t request_id, std::string_view message) {
   const auto now = std::chrono::system_clock::now();
   const auto secs = std::chrono::system_clock::to_time_t(now);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  const auto ms =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
   std::tm utc{};
   gmtime_r(&secs, &utc);
   char stamp[32];

@@ -32,7 +32,8 @@ int next_domain() {
 std::string build_dir() { return env_or_throw("BINPICK_BUILD_DIR"); }
 std::string source_dir() { return env_or_throw("BINPICK_SOURCE_DIR"); }
 
-std::string binary_path(const std::string& vendor, const std::string& dir, const std::string& name) {
+std::string binary_path(const std::string& vendor, const std::string& dir,
+                        const std::string& name) {
   return build_dir() + "/" + vendor + "/" + dir + "/" + name;
 }
 

@@ -40,7 +40,7 @@ struct TransportSettings {
   std::uint32_t shm_segment_bytes = 32u << 20;
   std::uint32_t socket_buffer_bytes = 4u << 20;  // UDP send and receive buffers
   std::uint32_t max_message_bytes = 65500;
-  std::uint32_t fragment_bytes = 16000;          // Cyclone DDSI fragment size
+  std::uint32_t fragment_bytes = 16000;                  // Cyclone DDSI fragment size
   std::uint32_t writer_high_watermark_bytes = 8u << 20;  // Cyclone WHC high watermark
   std::uint32_t writer_heartbeat_ms = 100;  // Fast DDS reliable writer heartbeat period
 };
@@ -54,11 +54,12 @@ struct QosConfig {
 };
 
 // Loads qos.yaml; errors are binpick::config::ConfigError. Every profile of DESIGN §5
-// (image, command, result, state, heartbeat, event) must be present.
+// (image, command, result, state, heartbeat, event) and `world` must be present.
 QosConfig load_qos_config(const std::string& path);
 
 // Environment overrides, applied after the file: BINPICK_INTERFACES and BINPICK_PEERS
-// (comma-separated addresses), BINPICK_SHM ("0"/"1"). Tests and containers use them.
+// (comma-separated addresses, spaces ignored), BINPICK_SHM (0/off/false or 1/on/true;
+// anything else is ignored with a warning). Tests and containers use them.
 void apply_environment(TransportSettings& transport);
 
 // Where qos.yaml is looked for when no path is given: $BINPICK_QOS_FILE, then

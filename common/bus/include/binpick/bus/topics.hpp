@@ -20,8 +20,8 @@ inline constexpr Topic<msg::Candidates> candidates{"binpick/candidates", "result
 inline constexpr Topic<msg::PoseEstimate> pose_estimate{"binpick/pose_estimate", "result"};
 inline constexpr Topic<msg::GraspPlan> grasp_plan{"binpick/grasp_plan", "result"};
 inline constexpr Topic<msg::RobotCommand> robot_command{"binpick/robot_command", "command"};
-inline constexpr Topic<msg::RobotCommandResult> robot_command_result{
-    "binpick/robot_command_result", "result"};
+inline constexpr Topic<msg::RobotCommandResult> robot_command_result{"binpick/robot_command_result",
+                                                                     "result"};
 inline constexpr Topic<msg::RobotState> robot_state{"binpick/robot_state", "state"};
 inline constexpr Topic<msg::Heartbeat> heartbeat{"binpick/heartbeat", "heartbeat"};
 inline constexpr Topic<msg::ServiceStatus> service_status{"binpick/service_status", "state"};

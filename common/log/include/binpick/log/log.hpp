@@ -49,9 +49,9 @@ class Line {
 }  // namespace binpick::log
 
 // Arguments are only evaluated when the level is enabled. `req` is the request id (0: none).
-#define BINPICK_LOG(lvl, req)                                  \
+#define BINPICK_LOG(lvl, req)                                 \
   if (!::binpick::log::enabled(::binpick::log::Level::lvl)) { \
-  } else                                                       \
+  } else                                                      \
     ::binpick::log::Line(::binpick::log::Level::lvl, (req))
 #define LOG_DEBUG BINPICK_LOG(debug, 0)
 #define LOG_INFO BINPICK_LOG(info, 0)

@@ -20,7 +20,7 @@ void fill(msg::sim::PartPose& m, std::uint64_t& seed);
 void fill(msg::sim::World& m, std::uint64_t& seed);
 
 template <class T>
-  requires std::is_arithmetic_v<T>
+requires std::is_arithmetic_v<T>
 void fill(T& v, std::uint64_t& seed) {
   ++seed;
   if constexpr (std::is_same_v<T, bool>) {
@@ -32,7 +32,7 @@ void fill(T& v, std::uint64_t& seed) {
   }
 }
 template <class T>
-  requires std::is_enum_v<T>
+requires std::is_enum_v<T>
 void fill(T& v, std::uint64_t& seed) {
   v = static_cast<T>(++seed % 2 + 1);  // every enum has at least three values
 }
