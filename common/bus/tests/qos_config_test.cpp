@@ -16,6 +16,7 @@
 
 #include "binpick/bus/qos.hpp"
 #include "binpick/config/config.hpp"
+#include "binpick/testing/temp_dir.hpp"
 
 namespace binpick::bus {
 namespace {
@@ -57,31 +58,7 @@ class NoEnvironmentOverrides {
   ScopedEnv shm_{"BINPICK_SHM", std::nullopt};
 };
 
-// A fresh directory under /tmp, removed with everything in it.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = "/tmp/qos_config_test.XXXXXX";
-    if (mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-
-  const std::string& path() const { return path_; }
-  std::string write(const std::string& name, const std::string& text) const {
-    const auto path = path_ + "/" + name;
-    std::ofstream(path) << text;
-    return path;
-  }
-
- private:
-  std::string path_;
-};
+using binpick::testkit::TempDir;
 
 struct ExpectedProfile {
   std::string name;

@@ -1,6 +1,7 @@
 // The generic reader: every kind of bad input becomes a ConfigError whose one-line message
 // points at the file, the line and the key path of the offending value.
 #include "binpick/config/config.hpp"
+#include "binpick/testing/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <stdlib.h>
@@ -221,25 +222,7 @@ TEST(ConfigRead, NonScalarKeyIsAConfigError) {
             "cell.yaml:2: (document): expected plain keys, got a list as a key");
 }
 
-// A fresh directory under /tmp, removed with everything in it.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = "/tmp/config_test.XXXXXX";
-    if (mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
+using binpick::testkit::TempDir;
 
 TEST(ConfigLoadFile, MissingFileNamesThePath) {
   const TempDir dir;
