@@ -108,7 +108,7 @@ void stream_frames(bus::Participant& participant, std::uint32_t width, std::uint
   int received = 0;
   while (received < count) {
     while (sent < count && sent - received < window) {
-      frame.header.request_id = static_cast<std::uint64_t>(sent + 1);
+      frame.header.request_id = static_cast<std::uint64_t>(sent) + 1;
       // Content depends on the frame number, so a stale or mixed frame is caught.
       std::iota(frame.left.data.begin(), frame.left.data.end(), static_cast<std::uint8_t>(sent));
       std::iota(frame.right.data.begin(), frame.right.data.end(),

@@ -8,6 +8,8 @@ idlc_generate(TARGET binpick_idl_cyclonedds_gen
   DEFAULT_EXTENSIBILITY final)
 add_library(binpick_idl_cyclonedds STATIC)
 target_link_libraries(binpick_idl_cyclonedds PUBLIC binpick_idl_cyclonedds_gen CycloneDDS::ddsc)
+# Generated code is not ours to warn about.
+target_include_directories(binpick_idl_cyclonedds SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 
 add_library(binpick_bus_cyclonedds STATIC backend.cpp convert.cpp)
 target_include_directories(binpick_bus_cyclonedds PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../src)

@@ -304,7 +304,7 @@ class FastReader final : public ReaderImpl, private fdds::DataReaderListener {
   }
   void on_requested_deadline_missed(fdds::DataReader*,
                                     const fdds::RequestedDeadlineMissedStatus& s) override {
-    events_.deadline_missed(s.total_count);
+    events_.deadline_missed(static_cast<int>(s.total_count));
   }
 
   ParticipantImpl& participant_;

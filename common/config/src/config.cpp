@@ -77,8 +77,8 @@ ConfigError::ConfigError(std::string file, int line, std::string key_path, std::
       key_path_(std::move(key_path)),
       problem_(std::move(problem)) {}
 
-Value::Value(YAML::Node node, std::string file, std::string key_path)
-    : node_(std::move(node)), file_(std::move(file)), key_path_(std::move(key_path)) {}
+Value::Value(const YAML::Node& node, std::string file, std::string key_path)
+    : node_(node), file_(std::move(file)), key_path_(std::move(key_path)) {}
 
 int Value::line() const {
   const auto mark = node_.Mark();
@@ -167,8 +167,8 @@ Map Value::as_map(std::initializer_list<std::string_view> allowed) const {
   return Map(node_, file_, key_path_);
 }
 
-Map::Map(YAML::Node node, std::string file, std::string key_path)
-    : node_(std::move(node)), file_(std::move(file)), key_path_(std::move(key_path)) {}
+Map::Map(const YAML::Node& node, std::string file, std::string key_path)
+    : node_(node), file_(std::move(file)), key_path_(std::move(key_path)) {}
 
 std::string Map::child_path(std::string_view key) const {
   return key_path_.empty() ? std::string(key) : key_path_ + "." + std::string(key);

@@ -11,8 +11,6 @@
 #include <stdexcept>
 #include <thread>
 
-extern char** environ;
-
 namespace binpick::process {
 
 Child::Child(const std::string& path, const std::vector<std::string>& args) {

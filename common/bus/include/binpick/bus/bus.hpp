@@ -67,9 +67,7 @@ class ReaderEvents {
   virtual void matched(const MatchedStatus& status) = 0;
   virtual void liveliness(const LivelinessStatus& status) = 0;
   virtual void deadline_missed(int total_count) = 0;
-
- protected:
-  ~ReaderEvents() = default;
+  virtual ~ReaderEvents() = default;
 };
 
 class ReaderImpl {

@@ -40,7 +40,7 @@ class Map;
 // A node of a loaded document, with the file and key path it came from.
 class Value {
  public:
-  Value(YAML::Node node, std::string file, std::string key_path);
+  Value(const YAML::Node& node, std::string file, std::string key_path);
 
   // Checked conversions; `what` in errors is the expected kind ("a number", ...).
   std::string as_string() const;
@@ -68,7 +68,7 @@ class Value {
 
 class Map {
  public:
-  Map(YAML::Node node, std::string file, std::string key_path);
+  Map(const YAML::Node& node, std::string file, std::string key_path);
 
   Value required(std::string_view key) const;
   std::optional<Value> optional(std::string_view key) const;

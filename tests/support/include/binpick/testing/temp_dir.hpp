@@ -27,7 +27,7 @@ class TempDir {
   const std::string& path() const { return path_; }
   // Writes `text` to <dir>/<name> and returns that path.
   std::string write(const std::string& name, const std::string& text) const {
-    const auto path = path_ + "/" + name;
+    auto path = path_ + "/" + name;
     std::ofstream(path) << text;
     return path;
   }
