@@ -1,2 +1,8 @@
 binpick_add_executable(binpick SOURCES main.cpp bench_transport.cpp LIBS binpick_process)
 target_compile_definitions(binpick_objects PRIVATE BINPICK_VERSION="${PROJECT_VERSION}")
+if(BINPICK_TESTS)
+  binpick_add_test(cli_test SOURCES tests/cli_test.cpp LIBS binpick_test_support LABELS unit)
+  foreach(vendor IN LISTS BINPICK_VENDORS)
+    add_dependencies(cli_test.${vendor} binpick.${vendor})
+  endforeach()
+endif()

@@ -202,6 +202,8 @@ int run_transport_ping(const TransportBenchOptions& o) {
 }
 
 int run_transport_bench(const TransportBenchOptions& o) {
+  // Bad QoS files are reported here, once, not by each child process.
+  bus::load_qos_config(o.qos_path.empty() ? bus::default_qos_path() : o.qos_path);
   const auto root = build_root();
   std::vector<std::pair<std::string, std::string>> pairs;
   const std::vector<std::string> vendors{"fastdds", "cyclonedds"};
