@@ -272,7 +272,7 @@ class FastReader final : public ReaderImpl, private fdds::DataReaderListener {
     const std::lock_guard lock(mutex_);
     fdds::SampleInfo info;
     while (reader_->take_next_sample(scratch_.get(), &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) {
+      if (info.valid_data && !repeated(info)) {
         type_.from_vendor(scratch_.get(), out);
         return true;
       }
@@ -307,11 +307,29 @@ class FastReader final : public ReaderImpl, private fdds::DataReaderListener {
     events_.deadline_missed(static_cast<int>(s.total_count));
   }
 
+  // A sample whose writer sequence number is not above the last one taken from that writer
+  // and instance. Under heavy load, Fast DDS 2.9 was seen here to hand one reliable sample
+  // over twice (same-host, shm + UDP); the second copy is dropped, never passed on.
+  bool repeated(const fdds::SampleInfo& info) {
+    const auto& id = info.sample_identity;
+    auto [it, inserted] =
+        last_taken_.try_emplace({id.writer_guid(), info.instance_handle}, id.sequence_number());
+    if (inserted) return false;
+    if (id.sequence_number() <= it->second) {
+      LOG_WARN << "Fast DDS: dropped a repeated sample on "
+               << reader_->get_topicdescription()->get_name();
+      return true;
+    }
+    it->second = id.sequence_number();
+    return false;
+  }
+
   ParticipantImpl& participant_;
   const TypeSupport& type_;
   ReaderEvents& events_;
   std::mutex mutex_;
   Scratch scratch_;
+  std::map<std::pair<frtps::GUID_t, frtps::InstanceHandle_t>, frtps::SequenceNumber_t> last_taken_;
   fdds::DataReader* reader_ = nullptr;
 };
 
