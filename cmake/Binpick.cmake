@@ -116,3 +116,21 @@ function(binpick_add_test name)
     endforeach()
   endforeach()
 endfunction()
+
+# OpenCV by component. Debian's component packages (libopencv-core-dev, ...) ship headers
+# and libraries but no CMake config: that comes only with the libopencv-dev meta-package,
+# which drags in VTK, Qt and more. binpick_find_opencv(core imgproc ...) makes imported
+# targets opencv::<component>.
+function(binpick_find_opencv)
+  find_path(BINPICK_OPENCV_INCLUDE opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+  foreach(component IN LISTS ARGN)
+    if(TARGET opencv::${component})
+      continue()
+    endif()
+    find_library(BINPICK_OPENCV_${component} opencv_${component} REQUIRED)
+    add_library(opencv::${component} SHARED IMPORTED GLOBAL)
+    set_target_properties(opencv::${component} PROPERTIES
+      IMPORTED_LOCATION ${BINPICK_OPENCV_${component}}
+      INTERFACE_INCLUDE_DIRECTORIES ${BINPICK_OPENCV_INCLUDE})
+  endforeach()
+endfunction()

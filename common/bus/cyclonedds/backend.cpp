@@ -9,6 +9,7 @@
 
 #include "binpick/bus/bus.hpp"
 #include "binpick/log/log.hpp"
+#include "binpick/process/memory.hpp"
 #include "convert.hpp"
 #include "system_limits.hpp"
 
@@ -330,7 +331,7 @@ BINPICK_CYC_SUPPORT_IN(msg::sim, binpick_sim_World, World)
 }  // namespace detail
 
 Participant::Participant(const ParticipantOptions& options)
-    : qos_((detail::keep_large_allocations_warm(), options.qos)),
+    : qos_((process::keep_large_allocations_warm(), options.qos)),
       domain_id_(options.domain_id),
       impl_(std::make_unique<detail::ParticipantImpl>(options)) {}
 Participant::~Participant() = default;

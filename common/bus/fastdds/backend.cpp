@@ -19,6 +19,7 @@
 
 #include "binpick/bus/bus.hpp"
 #include "binpick/log/log.hpp"
+#include "binpick/process/memory.hpp"
 #include "binpickPubSubTypes.h"
 #include "convert.hpp"
 #include "simPubSubTypes.h"
@@ -358,7 +359,7 @@ BINPICK_FAST_SUPPORT_IN(msg::sim, ::binpick::sim, World, "binpick::sim::World")
 }  // namespace detail
 
 Participant::Participant(const ParticipantOptions& options)
-    : qos_((detail::keep_large_allocations_warm(), options.qos)),
+    : qos_((process::keep_large_allocations_warm(), options.qos)),
       domain_id_(options.domain_id),
       impl_(std::make_unique<detail::ParticipantImpl>(options)) {}
 Participant::~Participant() = default;

@@ -1,10 +1,7 @@
 #include "system_limits.hpp"
 
-#include <malloc.h>
-
 #include <atomic>
 #include <fstream>
-#include <mutex>
 
 #include "binpick/log/log.hpp"
 
@@ -27,15 +24,6 @@ std::uint32_t usable_socket_buffer(std::uint32_t wanted, const std::string& vend
              << "(run 'deploy/cell deps' as root, or sysctl -w net.core.rmem_max=" << wanted << ")";
   }
   return limit;
-}
-
-void keep_large_allocations_warm() {
-  static std::once_flag once;
-  std::call_once(once, [] {
-    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's upper limit on 64-bit
-    mallopt(M_TRIM_THRESHOLD, 256 << 20);
-    mallopt(M_TOP_PAD, 16 << 20);
-  });
 }
 
 }  // namespace binpick::bus::detail

@@ -13,9 +13,4 @@ std::uint32_t kernel_rmem_max();
 // (once per process) when that is lower, so that a participant is never refused.
 std::uint32_t usable_socket_buffer(std::uint32_t wanted, const std::string& vendor);
 
-// Once per process: keep large blocks on the heap (glibc otherwise maps and unmaps every
-// allocation above 128 KiB, and each frame then pays a page fault per 4 KiB of fresh
-// zeroed memory, which doubled frame latency here).
-void keep_large_allocations_warm();
-
 }  // namespace binpick::bus::detail

@@ -1,7 +1,6 @@
 // The generic reader: every kind of bad input becomes a ConfigError whose one-line message
 // points at the file, the line and the key path of the offending value.
 #include "binpick/config/config.hpp"
-#include "binpick/testing/temp_dir.hpp"
 
 #include <gtest/gtest.h>
 #include <stdlib.h>
@@ -12,6 +11,8 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+
+#include "binpick/testing/temp_dir.hpp"
 
 namespace binpick::config {
 namespace {

@@ -102,7 +102,7 @@ class Signal {
 }  // namespace detail
 
 // The first Participant of a process tunes glibc's allocator for large samples
-// (see system_limits.hpp: keep_large_allocations_warm).
+// (process::keep_large_allocations_warm).
 class Participant {
  public:
   explicit Participant(const ParticipantOptions& options);

@@ -1,0 +1,87 @@
+// Offscreen rendering of the simulation twin (OSMesa, GL 3.3 core on llvmpipe): grey images
+// of metal parts and calibration targets as a real camera with lens distortion would see
+// them, plus exact metric depth and per-pixel instance ids for ground truth.
+//
+// Conventions are OpenCV's: camera x right, y down, z forward; pixel (0, 0) is the centre of
+// the top-left pixel; distortion (k1, k2, p1, p2, k3) as in cv::projectPoints.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "binpick/sim/mesh.hpp"
+
+namespace binpick::render {
+
+struct CameraIntrinsics {
+  int width = 640;
+  int height = 480;
+  double fx = 1622, fy = 1622;
+  double cx = 319.5, cy = 239.5;
+  std::array<double, 5> distortion{};  // k1, k2, p1, p2, k3
+};
+
+struct RenderOptions {
+  // k x k samples a pixel, placed as N-rooks (every sample on its own row and column of a
+  // k^2 grid): a regular k x k grid would quantise straight edges to 1/k pixel.
+  int supersampling = 4;
+  double exposure = 1.0;     // grey = exposure * radiance, radiance 1 for white at 0.5 m
+  double ambient = 0.08;     // fraction of the light that reaches every surface
+  double specular = 0.6;     // metal highlight strength
+  double shininess = 30;     // Blinn-Phong exponent
+  double blur_sigma_px = 0;  // Gaussian blur of the final image (lens, focus)
+  double noise_sigma = 0;    // Gaussian noise in grey levels
+  std::uint64_t noise_seed = 0;
+};
+
+// A mesh placed in the world (robot base) frame.
+struct MeshInstance {
+  const sim::Mesh* mesh = nullptr;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // mesh frame in world
+  std::uint16_t id = 1;                                    // 0 is background
+  double albedo = 0.55;
+};
+
+// A chessboard target: squares of `square_m`, `inner_cols` x `inner_rows` inner corners.
+// Its frame: origin at the first inner corner, x along a row, y down the columns, z into
+// the board (OpenCV's calibration convention); the board lies in z = 0.
+struct Chessboard {
+  int inner_cols = 9;
+  int inner_rows = 6;
+  double square_m = 0.02;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // board frame in world
+  std::uint16_t id = 65535;
+};
+
+// Inner corners of `board` in its own frame, row by row (cv::findChessboardCorners order).
+std::vector<Eigen::Vector3d> chessboard_corners(const Chessboard& board);
+
+struct RenderedView {
+  cv::Mat grey;     // CV_8UC1
+  cv::Mat depth_m;  // CV_32FC1, camera z of the nearest surface; 0 where nothing is hit
+  cv::Mat ids;      // CV_16UC1, instance id of the nearest surface; 0 where nothing is hit
+};
+
+class Renderer {
+ public:
+  Renderer();
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // `camera_pose`: camera frame in world. Throws std::invalid_argument naming the bad
+  // argument (empty mesh, non-positive size or focal length, supersampling outside 1..8).
+  RenderedView render(const CameraIntrinsics& camera, const Eigen::Isometry3d& camera_pose,
+                      const std::vector<MeshInstance>& meshes,
+                      const std::vector<Chessboard>& boards, const RenderOptions& options);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace binpick::render

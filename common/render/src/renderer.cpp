@@ -1,0 +1,476 @@
+#define GL_GLEXT_PROTOTYPES
+#include "binpick/render/renderer.hpp"
+
+#include <GL/glcorearb.h>
+#include <GL/osmesa.h>
+
+#include <cmath>
+#include <mutex>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "binpick/process/memory.hpp"
+
+namespace binpick::render {
+namespace {
+
+constexpr double near_m = 0.02;
+constexpr double far_m = 20.0;
+// Undistorted render margin: barrel distortion pulls the image corners in, so the pinhole
+// image must see further than the distorted one or its corners come out black.
+constexpr double margin_fraction = 0.15;
+
+constexpr const char* vertex_shader = R"(#version 330 core
+layout(location = 0) in vec3 position;   // camera frame
+layout(location = 1) in vec3 normal;     // camera frame
+layout(location = 2) in float albedo;
+layout(location = 3) in float id;
+uniform mat4 projection;
+out vec3 v_position;
+out vec3 v_normal;
+out float v_albedo;
+flat out uint v_id;
+void main() {
+  v_position = position;
+  v_normal = normal;
+  v_albedo = albedo;
+  v_id = uint(id + 0.5);
+  gl_Position = projection * vec4(position, 1.0);
+}
+)";
+
+// Light at the camera centre (ring light on the lens); radiance 1 for a white surface
+// facing it at 0.5 m, falling off as 1/r^2.
+constexpr const char* fragment_shader = R"(#version 330 core
+in vec3 v_position;
+in vec3 v_normal;
+in float v_albedo;
+flat in uint v_id;
+uniform float ambient;
+uniform float specular;
+uniform float shininess;
+layout(location = 0) out float radiance;
+layout(location = 1) out float depth;
+layout(location = 2) out uint id;
+void main() {
+  vec3 to_light = -v_position;
+  float r2 = dot(to_light, to_light);
+  vec3 l = to_light / sqrt(r2);
+  vec3 n = normalize(v_normal);
+  if (dot(n, l) < 0.0) n = -n;  // back faces of thin or open geometry
+  float diffuse = max(dot(n, l), 0.0);
+  float highlight = pow(max(dot(n, l), 0.0), shininess);  // half vector = l: light at the eye
+  float falloff = 0.25 / r2;
+  radiance = (v_albedo * (ambient + (1.0 - ambient) * diffuse) + specular * highlight) * falloff;
+  depth = v_position.z;
+  id = v_id;
+}
+)";
+
+struct Vertex {
+  float position[3];
+  float normal[3];
+  float albedo;
+  float id;
+};
+
+GLuint compile(GLenum kind, const char* source) {
+  const GLuint shader = glCreateShader(kind);
+  glShaderSource(shader, 1, &source, nullptr);
+  glCompileShader(shader);
+  GLint ok = 0;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
+    throw std::runtime_error(std::string("renderer: shader does not compile: ") + log);
+  }
+  return shader;
+}
+
+// OpenCV camera (x right, y down, z forward) to clip space, pixel centres on integers;
+// window y = v + 0.5 so that rows read back top row first.
+Eigen::Matrix4f projection_from_k(double fx, double fy, double cx, double cy, int w, int h) {
+  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
+  p(0, 0) = static_cast<float>(2 * fx / w);
+  p(0, 2) = static_cast<float>(2 * (cx + 0.5) / w - 1);
+  p(1, 1) = static_cast<float>(2 * fy / h);
+  p(1, 2) = static_cast<float>(2 * (cy + 0.5) / h - 1);
+  p(2, 2) = static_cast<float>((far_m + near_m) / (far_m - near_m));
+  p(2, 3) = static_cast<float>(-2 * far_m * near_m / (far_m - near_m));
+  p(3, 2) = 1;
+  return p;
+}
+
+void append_triangle(std::vector<Vertex>& out, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                     const Eigen::Vector3d& c, float albedo, float id) {
+  const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+  for (const auto* p : {&a, &b, &c}) {
+    out.push_back(
+        {{static_cast<float>(p->x()), static_cast<float>(p->y()), static_cast<float>(p->z())},
+         {static_cast<float>(n.x()), static_cast<float>(n.y()), static_cast<float>(n.z())},
+         albedo,
+         id});
+  }
+}
+
+void append_quad(std::vector<Vertex>& out, const Eigen::Isometry3d& to_camera, double x0, double y0,
+                 double x1, double y1, float albedo, float id) {
+  const Eigen::Vector3d p00 = to_camera * Eigen::Vector3d(x0, y0, 0);
+  const Eigen::Vector3d p10 = to_camera * Eigen::Vector3d(x1, y0, 0);
+  const Eigen::Vector3d p01 = to_camera * Eigen::Vector3d(x0, y1, 0);
+  const Eigen::Vector3d p11 = to_camera * Eigen::Vector3d(x1, y1, 0);
+  append_triangle(out, p00, p10, p11, albedo, id);
+  append_triangle(out, p00, p11, p01, albedo, id);
+}
+
+// Squares from -1 to the inner count (a board has one square more than inner corners a
+// row), and a white frame one square wide: detectors need a light quiet zone around it.
+void append_chessboard(std::vector<Vertex>& out, const Eigen::Isometry3d& to_camera,
+                       const Chessboard& b) {
+  const double s = b.square_m;
+  const auto id = static_cast<float>(b.id);
+  for (int r = -1; r < b.inner_rows; ++r) {
+    for (int c = -1; c < b.inner_cols; ++c) {
+      const float albedo = ((r + c) % 2 == 0) ? 0.05f : 0.9f;
+      append_quad(out, to_camera, c * s, r * s, (c + 1) * s, (r + 1) * s, albedo, id);
+    }
+  }
+  const double x0 = -2 * s, x1 = -s, x2 = b.inner_cols * s, x3 = (b.inner_cols + 1) * s;
+  const double y0 = -2 * s, y1 = -s, y2 = b.inner_rows * s, y3 = (b.inner_rows + 1) * s;
+  append_quad(out, to_camera, x0, y0, x3, y1, 0.9f, id);
+  append_quad(out, to_camera, x0, y2, x3, y3, 0.9f, id);
+  append_quad(out, to_camera, x0, y1, x1, y2, 0.9f, id);
+  append_quad(out, to_camera, x2, y1, x3, y2, 0.9f, id);
+}
+
+void check_arguments(const CameraIntrinsics& c, const std::vector<MeshInstance>& meshes,
+                     const RenderOptions& o) {
+  if (c.width <= 0 || c.height <= 0 || c.width > 8192 || c.height > 8192) {
+    throw std::invalid_argument("render: camera size must be in 1..8192, got " +
+                                std::to_string(c.width) + "x" + std::to_string(c.height));
+  }
+  if (!(c.fx > 0) || !(c.fy > 0)) throw std::invalid_argument("render: camera fx, fy must be > 0");
+  if (o.supersampling < 1 || o.supersampling > 8) {
+    throw std::invalid_argument("render: options.supersampling must be in 1..8, got " +
+                                std::to_string(o.supersampling));
+  }
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    if (meshes[i].mesh == nullptr || meshes[i].mesh->triangles.empty()) {
+      throw std::invalid_argument("render: meshes[" + std::to_string(i) + "] is empty");
+    }
+    if (meshes[i].id == 0) {
+      throw std::invalid_argument("render: meshes[" + std::to_string(i) + "].id 0 is background");
+    }
+  }
+}
+
+bool has_distortion(const CameraIntrinsics& c) {
+  for (const double d : c.distortion) {
+    if (d != 0) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> chessboard_corners(const Chessboard& board) {
+  std::vector<Eigen::Vector3d> out;
+  for (int r = 0; r < board.inner_rows; ++r) {
+    for (int c = 0; c < board.inner_cols; ++c) {
+      out.emplace_back(c * board.square_m, r * board.square_m, 0.0);
+    }
+  }
+  return out;
+}
+
+struct Renderer::Impl {
+  OSMesaContext context = nullptr;
+  std::vector<unsigned char> default_buffer = std::vector<unsigned char>(std::size_t{16 * 16 * 4});
+  GLuint program = 0, vao = 0, vbo = 0, fbo = 0;
+  GLuint targets[3] = {0, 0, 0};
+  GLuint depth_buffer = 0;
+  int fbo_w = 0, fbo_h = 0;
+  std::vector<Vertex> vertices;
+
+  // The pinhole-to-distorted warp of the last camera, rebuilt when the camera changes.
+  CameraIntrinsics map_camera;
+  int map_k = 0;
+  cv::Mat map_x, map_y;
+
+  Impl() {
+    // llvmpipe's large buffers are freed and re-mapped every frame unless glibc keeps them.
+    process::keep_large_allocations_warm();
+    const int attribs[] = {OSMESA_FORMAT,
+                           OSMESA_RGBA,
+                           OSMESA_DEPTH_BITS,
+                           0,
+                           OSMESA_PROFILE,
+                           OSMESA_CORE_PROFILE,
+                           OSMESA_CONTEXT_MAJOR_VERSION,
+                           3,
+                           OSMESA_CONTEXT_MINOR_VERSION,
+                           3,
+                           0};
+    context = OSMesaCreateContextAttribs(attribs, nullptr);
+    if (context == nullptr) throw std::runtime_error("renderer: no OSMesa GL 3.3 core context");
+    make_current();
+    const GLuint vs = compile(GL_VERTEX_SHADER, vertex_shader);
+    const GLuint fs = compile(GL_FRAGMENT_SHADER, fragment_shader);
+    program = glCreateProgram();
+    glAttachShader(program, vs);
+    glAttachShader(program, fs);
+    glLinkProgram(program);
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+    GLint ok = 0;
+    glGetProgramiv(program, GL_LINK_STATUS, &ok);
+    if (!ok) throw std::runtime_error("renderer: shader program does not link");
+    glGenVertexArrays(1, &vao);
+    glGenBuffers(1, &vbo);
+    glBindVertexArray(vao);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo);
+    const auto stride = static_cast<GLsizei>(sizeof(Vertex));
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, nullptr);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<void*>(offsetof(Vertex, normal)));
+    glVertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<void*>(offsetof(Vertex, albedo)));
+    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<void*>(offsetof(Vertex, id)));
+    for (GLuint i = 0; i < 4; ++i) glEnableVertexAttribArray(i);
+  }
+
+  ~Impl() {
+    // Current without throwing: a destructor must not, and deleting names is harmless if not.
+    OSMesaMakeCurrent(context, default_buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+    glDeleteFramebuffers(1, &fbo);
+    glDeleteTextures(3, targets);
+    glDeleteRenderbuffers(1, &depth_buffer);
+    glDeleteBuffers(1, &vbo);
+    glDeleteVertexArrays(1, &vao);
+    glDeleteProgram(program);
+    OSMesaDestroyContext(context);
+  }
+
+  // Every call makes this context current: several renderers may live in one process.
+  void make_current() {
+    if (!OSMesaMakeCurrent(context, default_buffer.data(), GL_UNSIGNED_BYTE, 16, 16)) {
+      throw std::runtime_error("renderer: cannot make the OSMesa context current");
+    }
+  }
+
+  void ensure_framebuffer(int w, int h) {
+    if (w == fbo_w && h == fbo_h) return;
+    if (fbo != 0) {
+      glDeleteFramebuffers(1, &fbo);
+      glDeleteTextures(3, targets);
+      glDeleteRenderbuffers(1, &depth_buffer);
+    }
+    glGenFramebuffers(1, &fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glGenTextures(3, targets);
+    // Radiance and depth as floats; ids as integers (never averaged or filtered).
+    const GLint internal[3] = {GL_R32F, GL_R32F, GL_R16UI};
+    const GLenum format[3] = {GL_RED, GL_RED, GL_RED_INTEGER};
+    const GLenum type[3] = {GL_FLOAT, GL_FLOAT, GL_UNSIGNED_SHORT};
+    for (int i = 0; i < 3; ++i) {
+      glBindTexture(GL_TEXTURE_2D, targets[i]);
+      glTexImage2D(GL_TEXTURE_2D, 0, internal[i], w, h, 0, format[i], type[i], nullptr);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, static_cast<GLenum>(GL_COLOR_ATTACHMENT0 + i),
+                             GL_TEXTURE_2D, targets[i], 0);
+    }
+    glGenRenderbuffers(1, &depth_buffer);
+    glBindRenderbuffer(GL_RENDERBUFFER, depth_buffer);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_buffer);
+    const GLenum buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+    glDrawBuffers(3, buffers);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      throw std::runtime_error("renderer: framebuffer incomplete (is libGL linked before OSMesa?)");
+    }
+    fbo_w = w;
+    fbo_h = h;
+  }
+
+  // Geometry in the camera frame, in double precision until the last step.
+  void fill_vertices(const Eigen::Isometry3d& world_to_camera,
+                     const std::vector<MeshInstance>& meshes,
+                     const std::vector<Chessboard>& boards) {
+    vertices.clear();
+    for (const auto& m : meshes) {
+      const Eigen::Isometry3d to_camera = world_to_camera * m.pose;
+      for (const auto& t : m.mesh->triangles) {
+        append_triangle(vertices, to_camera * m.mesh->vertices[t.x()],
+                        to_camera * m.mesh->vertices[t.y()], to_camera * m.mesh->vertices[t.z()],
+                        static_cast<float>(m.albedo), m.id);
+      }
+    }
+    for (const auto& b : boards) append_chessboard(vertices, world_to_camera * b.pose, b);
+    glBindVertexArray(vao);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)),
+                 vertices.data(), GL_STREAM_DRAW);
+  }
+
+  void prepare_draw(int w, int h, const RenderOptions& options) {
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glViewport(0, 0, w, h);
+    glEnable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);  // the image is mirrored in y; shading handles both sides
+    glUseProgram(program);
+    glUniform1f(glGetUniformLocation(program, "ambient"), static_cast<float>(options.ambient));
+    glUniform1f(glGetUniformLocation(program, "specular"), static_cast<float>(options.specular));
+    glUniform1f(glGetUniformLocation(program, "shininess"), static_cast<float>(options.shininess));
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  }
+
+  void draw(const Eigen::Matrix4f& projection) {
+    const float zero[4] = {0, 0, 0, 0};
+    const GLuint zero_id[4] = {0, 0, 0, 0};
+    glClearBufferfv(GL_COLOR, 0, zero);
+    glClearBufferfv(GL_COLOR, 1, zero);
+    glClearBufferuiv(GL_COLOR, 2, zero_id);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glUniformMatrix4fv(glGetUniformLocation(program, "projection"), 1, GL_FALSE, projection.data());
+    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
+  }
+
+  void read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out) {
+    glReadBuffer(attachment);
+    glReadPixels(0, 0, out.cols, out.rows, format, type, out.data);
+  }
+
+  // For every pixel of the s-times upsampled distorted image, where it is in the
+  // s-times upsampled pinhole render (whose principal point is shifted by the margin).
+  void ensure_distortion_map(const CameraIntrinsics& c, int k, double margin_x, double margin_y) {
+    if (map_k == k && map_camera.width == c.width && map_camera.height == c.height &&
+        map_camera.fx == c.fx && map_camera.fy == c.fy && map_camera.cx == c.cx &&
+        map_camera.cy == c.cy && map_camera.distortion == c.distortion && !map_x.empty()) {
+      return;
+    }
+    const int w = c.width * k, h = c.height * k;
+    std::vector<cv::Point2f> distorted;
+    distorted.reserve(static_cast<std::size_t>(w) * h);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        // Supersampled pixel centre in original pixel coordinates.
+        distorted.emplace_back(static_cast<float>((x + 0.5) / k - 0.5),
+                               static_cast<float>((y + 0.5) / k - 0.5));
+      }
+    }
+    const cv::Matx33d K(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(c.distortion.data()));
+    std::vector<cv::Point2f> normalised;
+    cv::undistortPoints(
+        distorted, normalised, K, dist, cv::noArray(), cv::noArray(),
+        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-9));
+    map_x.create(h, w, CV_32F);
+    map_y.create(h, w, CV_32F);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const auto& p = normalised[static_cast<std::size_t>(y) * w + x];
+        const double u = c.fx * p.x + c.cx + margin_x;
+        const double v = c.fy * p.y + c.cy + margin_y;
+        map_x.at<float>(y, x) = static_cast<float>(k * (u + 0.5) - 0.5);
+        map_y.at<float>(y, x) = static_cast<float>(k * (v + 0.5) - 0.5);
+      }
+    }
+    map_camera = c;
+    map_k = k;
+  }
+};
+
+Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
+Renderer::~Renderer() = default;
+
+RenderedView Renderer::render(const CameraIntrinsics& camera, const Eigen::Isometry3d& camera_pose,
+                              const std::vector<MeshInstance>& meshes,
+                              const std::vector<Chessboard>& boards, const RenderOptions& options) {
+  check_arguments(camera, meshes, options);
+  auto& gl = *impl_;
+  gl.make_current();
+
+  const int k = options.supersampling;
+  const bool distort = has_distortion(camera);
+  // With distortion the pinhole image is rendered at twice the resolution, wider, and warped;
+  // bilinear warping is symmetric, so it blurs a little but moves no edge.
+  const int s = distort ? 2 : 1;
+  const double margin_x = distort ? std::ceil(margin_fraction * camera.width) : 0;
+  const double margin_y = distort ? std::ceil(margin_fraction * camera.height) : 0;
+  const int w = (camera.width + 2 * static_cast<int>(margin_x)) * s;
+  const int h = (camera.height + 2 * static_cast<int>(margin_y)) * s;
+  const double fx = s * camera.fx, fy = s * camera.fy;
+  const double cx = s * (camera.cx + margin_x + 0.5) - 0.5;
+  const double cy = s * (camera.cy + margin_y + 0.5) - 0.5;
+
+  gl.fill_vertices(camera_pose.inverse(), meshes, boards);
+  gl.ensure_framebuffer(w, h);
+  gl.prepare_draw(w, h, options);
+
+  // One pass a sample: pass i is shifted by the i-th N-rooks offset within the pixel.
+  const int samples = k * k;
+  cv::Mat radiance = cv::Mat::zeros(h, w, CV_32F);
+  cv::Mat pass(h, w, CV_32F);
+  for (int i = 0; i < samples; ++i) {
+    const double ox = (i + 0.5) / samples - 0.5;
+    const double oy = (((i * (k + 1)) % samples) + 0.5) / samples - 0.5;  // a permutation
+    // Shifting the scene by -o puts the sample at pixel centre + o.
+    gl.draw(projection_from_k(fx, fy, cx - ox, cy - oy, w, h));
+    gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, pass);
+    radiance += pass;
+  }
+  radiance *= 1.0 / samples;
+  // Depth and ids from an unshifted pass: the surface seen through each pixel centre.
+  gl.draw(projection_from_k(fx, fy, cx, cy, w, h));
+  cv::Mat depth(h, w, CV_32F), ids(h, w, CV_16U);
+  gl.read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth);
+  gl.read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_SHORT, ids);
+  if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
+    throw std::runtime_error("renderer: GL error " + std::to_string(e));
+  }
+
+  cv::Mat radiance_s, depth_s, ids_s;
+  if (distort) {
+    gl.ensure_distortion_map(camera, s, margin_x, margin_y);
+    cv::remap(radiance, radiance_s, gl.map_x, gl.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::remap(depth, depth_s, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    cv::remap(ids, ids_s, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+  } else {
+    radiance_s = radiance;
+    depth_s = depth;
+    ids_s = ids;
+  }
+  RenderedView view;
+  cv::Mat radiance_px;
+  if (s == 1) {
+    radiance_px = radiance_s;
+    view.depth_m = depth_s;
+    view.ids = ids_s;
+  } else {
+    cv::resize(radiance_s, radiance_px, cv::Size(camera.width, camera.height), 0, 0,
+               cv::INTER_AREA);
+    // Depth and ids of one sample per pixel: never a mix of two surfaces.
+    cv::resize(depth_s, view.depth_m, cv::Size(camera.width, camera.height), 0, 0,
+               cv::INTER_NEAREST);
+    cv::resize(ids_s, view.ids, cv::Size(camera.width, camera.height), 0, 0, cv::INTER_NEAREST);
+  }
+  radiance_px *= options.exposure * 255.0;
+  if (options.blur_sigma_px > 0) {
+    cv::GaussianBlur(radiance_px, radiance_px, cv::Size(), options.blur_sigma_px);
+  }
+  if (options.noise_sigma > 0) {
+    cv::Mat noise(radiance_px.size(), CV_32F);
+    cv::RNG rng(options.noise_seed);
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, options.noise_sigma);
+    radiance_px += noise;
+  }
+  radiance_px.convertTo(view.grey, CV_8U);  // rounds and saturates
+  return view;
+}
+
+}  // namespace binpick::render

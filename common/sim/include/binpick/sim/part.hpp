@@ -1,0 +1,152 @@
+// Parts of the simulation twin (DESIGN §7), described by data in config/parts/*.yaml:
+// millimetres and degrees in files, SI units (metres, radians, kg) in these structs.
+//
+// Part frame: z along the part's axis (stepped disc) or normal to the rod's plane, z = 0 on
+// the bottom face, the origin on the axis (stepped disc) or at the big eye's centre with x
+// towards the small eye (rod).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "binpick/config/config.hpp"
+#include "binpick/sim/mesh.hpp"
+
+namespace binpick::sim {
+
+// One cylinder of a stepped disc, stacked on the one before.
+struct Step {
+  double diameter = 0;
+  double height = 0;
+};
+
+struct HoleCircle {
+  double diameter = 0;  // of the circle through the hole centres
+  int count = 0;
+  double hole_diameter = 0;
+  double phase = 0;  // angle of the first hole from +x, counter-clockwise [rad]
+};
+
+// A stack of coaxial cylinders, each narrower than the one below, with a central through
+// bore and through holes on a circle (wheel hub, brake disc).
+struct SteppedDisc {
+  double bore_diameter = 0;
+  std::vector<Step> steps;  // bottom first
+  std::optional<HoleCircle> hole_circle;
+};
+
+struct Eye {
+  double diameter = 0;
+  double bore_diameter = 0;
+};
+
+// The shank joins the eyes' centres with a tapered band; its I-section is a pocket of
+// `pocket_depth` on the top and on the bottom, leaving flanges of `flange_width` at its sides.
+struct Shank {
+  double width_at_big_eye = 0;
+  double width_at_small_eye = 0;
+  double flange_width = 0;
+  double pocket_depth = 0;  // 0: a plain rectangular section
+};
+
+// A cylindrical boss of the rod's full thickness with a through hole (cap bolts).
+struct Boss {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  double diameter = 0;
+  double hole_diameter = 0;
+};
+
+// A flat connecting rod of uniform thickness: big eye at the origin, small eye at
+// (length, 0), the shank between them, bosses anywhere they join the outline.
+struct Rod {
+  double length = 0;  // centre distance of the eyes
+  double thickness = 0;
+  Eye big_eye;
+  Eye small_eye;
+  Shank shank;
+  std::vector<Boss> bosses;
+};
+
+enum class FeatureKind { circle, pattern };
+
+// What the pose estimator finds in the images: a circle (hole edge) or a registered pattern.
+struct Feature {
+  std::string id;
+  FeatureKind kind = FeatureKind::circle;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double radius = 0;  // circles only
+};
+
+// A taught grasp: the gripper's tool frame in the part frame (tool z = approach direction).
+struct Grasp {
+  std::string id;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  double opening = 0;  // gripper opening
+  // The grasp repeats every 360°/n about the part's z axis; 1 = no symmetry.
+  int rotational_symmetry = 1;
+};
+
+// Hints for the renderer; defaults look like machined steel.
+struct Look {
+  double albedo = 0.55;
+  double specular = 0.6;
+  double shininess = 40;
+};
+
+struct Part {
+  std::string name;
+  std::string file;
+  std::variant<SteppedDisc, Rod> shape;
+  // Exactly one is given in the file; the other follows from the mesh's volume.
+  std::optional<double> density;  // kg/m³
+  std::optional<double> mass;     // kg
+  Look look;
+  std::vector<Feature> features;
+  std::vector<Grasp> grasps;
+  double max_chord_error = 0.05e-3;  // of circles approximated by polygons
+  int collision_ring_segments = 16;  // boxes per ring of the collision model
+};
+
+// Reads and validates a part file; every problem is a ConfigError naming file, line and key.
+Part load_part(const std::string& path);
+// The same for a document already loaded (`root` is its top-level value).
+Part parse_part(const config::Value& root);
+
+// An oriented box of the collision model: its centre's pose and half extents in the part frame.
+struct Box {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d half_extents = Eigen::Vector3d::Zero();
+};
+
+struct MassProperties {
+  double mass = 0;
+  Eigen::Vector3d centre_of_mass = Eigen::Vector3d::Zero();
+};
+
+// Everything the twin derives from a part description.
+struct PartModel {
+  Part part;
+  Mesh mesh;
+  std::vector<Box> collision_boxes;
+  MassProperties mass;
+  Eigen::MatrixXd feature_distances;
+};
+
+// Of a part as load_part/parse_part accept it (validation guarantees what meshing assumes).
+Mesh make_mesh(const Part& part);
+// A compound of boxes covering the solid (holes ignored), for Bullet and FCL.
+std::vector<Box> make_collision_boxes(const Part& part);
+MassProperties mass_properties(const Part& part, const Mesh& mesh);
+// Symmetric matrix of the distances between feature positions, in feature order.
+Eigen::MatrixXd feature_distances(const std::vector<Feature>& features);
+// Largest distance of any feature from the line through any two others; the pose estimator
+// needs three features well off one line to build a frame.
+double max_feature_offset_from_line(const std::vector<Feature>& features);
+PartModel make_part_model(Part part);
+
+}  // namespace binpick::sim

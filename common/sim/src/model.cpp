@@ -1,0 +1,277 @@
+// What the twin derives from a part description: mesh, collision boxes, mass, features.
+#include <cmath>
+#include <numbers>
+
+#include "binpick/sim/part.hpp"
+#include "shape.hpp"
+
+namespace binpick::sim {
+namespace {
+
+using Loop = std::vector<int>;
+
+// Every loop is counter-clockwise seen from +z; a loop is one ring of shared vertices that
+// one wall and one cap both use, which is what closes the solid.
+Loop add_loop(Mesh& mesh, const std::vector<Eigen::Vector2d>& points, double z) {
+  Loop loop;
+  loop.reserve(points.size());
+  for (const auto& p : points) {
+    loop.push_back(static_cast<int>(mesh.vertices.size()));
+    mesh.vertices.emplace_back(p.x(), p.y(), z);
+  }
+  return loop;
+}
+
+template <std::size_t n>
+Loop add_loop(Mesh& mesh, const std::array<Eigen::Vector2d, n>& points, double z) {
+  return add_loop(mesh, std::vector<Eigen::Vector2d>(points.begin(), points.end()), z);
+}
+
+// The vertical wall between two copies of a loop; `outward` for an outline, not for a hole
+// (whose wall faces the hole's axis).
+void add_wall(Mesh& mesh, const Loop& bottom, const Loop& top, bool outward) {
+  const std::size_t n = bottom.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const int b0 = bottom[i], b1 = bottom[(i + 1) % n], t0 = top[i], t1 = top[(i + 1) % n];
+    if (outward) {
+      mesh.triangles.emplace_back(b0, b1, t1);
+      mesh.triangles.emplace_back(b0, t1, t0);
+    } else {
+      mesh.triangles.emplace_back(b0, t1, b1);
+      mesh.triangles.emplace_back(b0, t0, t1);
+    }
+  }
+}
+
+// A flat face inside `outline` outside `holes`, all loops at one height.
+void add_cap(Mesh& mesh, const Loop& outline, const std::vector<Loop>& holes, bool facing_up) {
+  std::vector<Eigen::Vector2d> points;
+  std::vector<int> to_mesh;
+  const auto local = [&](const Loop& loop) {
+    Loop out;
+    for (int v : loop) {
+      out.push_back(static_cast<int>(points.size()));
+      points.push_back(mesh.vertices[v].head<2>());
+      to_mesh.push_back(v);
+    }
+    return out;
+  };
+  const Loop local_outline = local(outline);
+  std::vector<Loop> local_holes;
+  local_holes.reserve(holes.size());
+  for (const Loop& hole : holes) local_holes.push_back(local(hole));
+  for (const auto& t : triangulate_polygon(points, local_outline, local_holes)) {
+    if (facing_up) {
+      mesh.triangles.emplace_back(to_mesh[t[0]], to_mesh[t[1]], to_mesh[t[2]]);
+    } else {
+      mesh.triangles.emplace_back(to_mesh[t[0]], to_mesh[t[2]], to_mesh[t[1]]);
+    }
+  }
+}
+
+Mesh stepped_disc_mesh(const SteppedDisc& disc, double chord) {
+  Mesh mesh;
+  const auto ring = [&](double diameter) {
+    return shape::circle_polygon(Eigen::Vector2d::Zero(), diameter / 2, chord);
+  };
+  const std::size_t n = disc.steps.size();
+  const double top = shape::step_top(disc, n - 1);
+  const Loop outer_bottom = add_loop(mesh, ring(disc.steps[0].diameter), 0);
+  const Loop bore_bottom = add_loop(mesh, ring(disc.bore_diameter), 0);
+  const Loop bore_top = add_loop(mesh, ring(disc.bore_diameter), top);
+  std::vector<Loop> holes_bottom, holes_top;
+  std::size_t hole_step = n;
+  if (disc.hole_circle) {
+    const HoleCircle& hc = *disc.hole_circle;
+    hole_step = *shape::hole_step(disc);
+    for (int j = 0; j < hc.count; ++j) {
+      const auto hole =
+          shape::circle_polygon(shape::hole_centre(hc, j), hc.hole_diameter / 2, chord);
+      holes_bottom.push_back(add_loop(mesh, hole, 0));
+      holes_top.push_back(add_loop(mesh, hole, shape::step_top(disc, hole_step)));
+    }
+  }
+  std::vector<Loop> bottom_holes = holes_bottom;
+  bottom_holes.push_back(bore_bottom);
+  add_cap(mesh, outer_bottom, bottom_holes, false);
+
+  Loop wall_bottom = outer_bottom;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = shape::step_top(disc, i);
+    const Loop wall_top = add_loop(mesh, ring(disc.steps[i].diameter), z);
+    add_wall(mesh, wall_bottom, wall_top, true);
+    // The top face of step i is the ring out to the step above (or to the bore).
+    std::vector<Loop> cap_holes;
+    if (i + 1 < n) {
+      wall_bottom = add_loop(mesh, ring(disc.steps[i + 1].diameter), z);
+      cap_holes.push_back(wall_bottom);
+    } else {
+      cap_holes.push_back(bore_top);
+    }
+    if (i == hole_step) cap_holes.insert(cap_holes.end(), holes_top.begin(), holes_top.end());
+    add_cap(mesh, wall_top, cap_holes, true);
+  }
+  add_wall(mesh, bore_bottom, bore_top, false);
+  for (std::size_t j = 0; j < holes_bottom.size(); ++j) {
+    add_wall(mesh, holes_bottom[j], holes_top[j], false);
+  }
+  return mesh;
+}
+
+Mesh rod_mesh(const Rod& rod, double chord) {
+  Mesh mesh;
+  const double t = rod.thickness;
+  const auto outline = shape::rod_outline_loops(rod, chord).front();
+  const Loop outline_bottom = add_loop(mesh, outline, 0);
+  const Loop outline_top = add_loop(mesh, outline, t);
+  add_wall(mesh, outline_bottom, outline_top, true);
+
+  std::vector<std::pair<Eigen::Vector2d, double>> holes = {
+      {Eigen::Vector2d::Zero(), rod.big_eye.bore_diameter / 2},
+      {Eigen::Vector2d(rod.length, 0), rod.small_eye.bore_diameter / 2}};
+  for (const Boss& boss : rod.bosses) holes.emplace_back(boss.centre, boss.hole_diameter / 2);
+  std::vector<Loop> bottom_holes, top_holes;
+  for (const auto& [centre, radius] : holes) {
+    const auto circle = shape::circle_polygon(centre, radius, chord);
+    bottom_holes.push_back(add_loop(mesh, circle, 0));
+    top_holes.push_back(add_loop(mesh, circle, t));
+    add_wall(mesh, bottom_holes.back(), top_holes.back(), false);
+  }
+  const double depth = rod.shank.pocket_depth;
+  if (depth > 0) {
+    const auto pocket = shape::rod_pocket(rod);
+    const Loop top_rim = add_loop(mesh, pocket, t);
+    const Loop top_floor = add_loop(mesh, pocket, t - depth);
+    add_wall(mesh, top_floor, top_rim, false);
+    add_cap(mesh, top_floor, {}, true);
+    const Loop bottom_rim = add_loop(mesh, pocket, 0);
+    const Loop bottom_floor = add_loop(mesh, pocket, depth);
+    add_wall(mesh, bottom_rim, bottom_floor, false);
+    add_cap(mesh, bottom_floor, {}, false);
+    top_holes.push_back(top_rim);
+    bottom_holes.push_back(bottom_rim);
+  }
+  add_cap(mesh, outline_bottom, bottom_holes, false);
+  add_cap(mesh, outline_top, top_holes, true);
+  return mesh;
+}
+
+Box make_box(const Eigen::Vector3d& centre, double angle, const Eigen::Vector3d& half_extents) {
+  Box box;
+  box.pose.translation() = centre;
+  box.pose.linear() = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  box.half_extents = half_extents;
+  return box;
+}
+
+// A ring as `segments` boxes whose outer faces circumscribe the mesh's polygon, so that the
+// compound covers the solid.
+void add_ring_boxes(std::vector<Box>& boxes, const Eigen::Vector2d& centre, double inner_radius,
+                    double outer_radius, double z0, double z1, int segments, double chord) {
+  const double outer =
+      shape::polygon_radius(outer_radius, shape::circle_segments(outer_radius, chord));
+  const double mid = (inner_radius + outer) / 2;
+  for (int k = 0; k < segments; ++k) {
+    const double angle = 2 * std::numbers::pi * k / segments;
+    const Eigen::Vector2d c = centre + mid * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+    boxes.push_back(make_box({c.x(), c.y(), (z0 + z1) / 2}, angle,
+                             {(outer - inner_radius) / 2,
+                              outer * std::tan(std::numbers::pi / segments), (z1 - z0) / 2}));
+  }
+}
+
+}  // namespace
+
+Mesh make_mesh(const Part& part) {
+  if (const auto* disc = std::get_if<SteppedDisc>(&part.shape)) {
+    return stepped_disc_mesh(*disc, part.max_chord_error);
+  }
+  return rod_mesh(std::get<Rod>(part.shape), part.max_chord_error);
+}
+
+std::vector<Box> make_collision_boxes(const Part& part) {
+  std::vector<Box> boxes;
+  const int k = part.collision_ring_segments;
+  const double chord = part.max_chord_error;
+  if (const auto* disc = std::get_if<SteppedDisc>(&part.shape)) {
+    double z = 0;
+    for (const Step& step : disc->steps) {
+      add_ring_boxes(boxes, Eigen::Vector2d::Zero(), disc->bore_diameter / 2, step.diameter / 2, z,
+                     z + step.height, k, chord);
+      z += step.height;
+    }
+    return boxes;
+  }
+  const Rod& rod = std::get<Rod>(part.shape);
+  const double t = rod.thickness;
+  add_ring_boxes(boxes, Eigen::Vector2d::Zero(), rod.big_eye.bore_diameter / 2,
+                 rod.big_eye.diameter / 2, 0, t, k, chord);
+  add_ring_boxes(boxes, Eigen::Vector2d(rod.length, 0), rod.small_eye.bore_diameter / 2,
+                 rod.small_eye.diameter / 2, 0, t, k, chord);
+  // The shank from well inside one eye's ring to well inside the other's, in a few boxes as
+  // wide as its wider end.
+  constexpr int shank_boxes = 3;
+  const double x0 = 0.8 * rod.big_eye.diameter / 2;
+  const double x1 = rod.length - 0.8 * rod.small_eye.diameter / 2;
+  const auto width = [&](double x) {
+    const double s = x / rod.length;
+    return (1 - s) * rod.shank.width_at_big_eye + s * rod.shank.width_at_small_eye;
+  };
+  for (int i = 0; i < shank_boxes; ++i) {
+    const double a = x0 + (x1 - x0) * i / shank_boxes;
+    const double b = x0 + (x1 - x0) * (i + 1) / shank_boxes;
+    boxes.push_back(make_box({(a + b) / 2, 0, t / 2}, 0,
+                             {(b - a) / 2, std::max(width(a), width(b)) / 2, t / 2}));
+  }
+  for (const Boss& boss : rod.bosses) {
+    const double r =
+        shape::polygon_radius(boss.diameter / 2, shape::circle_segments(boss.diameter / 2, chord));
+    boxes.push_back(make_box({boss.centre.x(), boss.centre.y(), t / 2}, 0, {r, r, t / 2}));
+  }
+  return boxes;
+}
+
+MassProperties mass_properties(const Part& part, const Mesh& mesh) {
+  const double v = volume(mesh);
+  MassProperties out;
+  out.mass = part.mass ? *part.mass : *part.density * v;
+  out.centre_of_mass = centre_of_mass(mesh);
+  return out;
+}
+
+Eigen::MatrixXd feature_distances(const std::vector<Feature>& features) {
+  const auto n = static_cast<Eigen::Index>(features.size());
+  Eigen::MatrixXd d(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = 0; j < n; ++j) {
+      d(i, j) = (features[i].position - features[j].position).norm();
+    }
+  }
+  return d;
+}
+
+double max_feature_offset_from_line(const std::vector<Feature>& features) {
+  double best = 0;
+  for (const Feature& a : features) {
+    for (const Feature& b : features) {
+      const Eigen::Vector3d ab = b.position - a.position;
+      if (ab.norm() < 1e-9) continue;
+      for (const Feature& c : features) {
+        best = std::max(best, ab.cross(c.position - a.position).norm() / ab.norm());
+      }
+    }
+  }
+  return best;
+}
+
+PartModel make_part_model(Part part) {
+  PartModel model;
+  model.mesh = make_mesh(part);
+  model.collision_boxes = make_collision_boxes(part);
+  model.mass = mass_properties(part, model.mesh);
+  model.feature_distances = feature_distances(part.features);
+  model.part = std::move(part);
+  return model;
+}
+
+}  // namespace binpick::sim

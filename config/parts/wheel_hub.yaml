@@ -1,0 +1,39 @@
+# Wheel hub of the reference cell (DESIGN §7). Part files are millimetres and degrees.
+#
+# Schema (every key below is checked; unknown keys are errors):
+#   name, kind: stepped_disc | rod, and the section of that kind (see also connecting_rod.yaml)
+#   stepped_disc: coaxial steps stacked from z = 0 up, each narrower than the one below,
+#     a through bore on the axis and optional through holes on a circle. The holes must lie
+#     within one step's ring; they pass through that step and every step below it.
+#   density_kg_m3 or mass_kg (exactly one); look (optional renderer hints, 0..1 / exponent);
+#   mesh.max_chord_error_mm (optional, default 0.05); collision.ring_segments (default 16).
+#   features: what the pose estimator finds, at least 3 non-collinear. Either derived from
+#     the geometry (`from: bore`, `from: hole` + `index` from 0; circles on the top face the
+#     hole opens into, normal +z) or given: position_mm, normal, radius_mm (circles).
+#   grasps: tool frame in the part frame (position_mm, rpy_deg about fixed x, y, z; tool z
+#     is the approach direction), opening_mm, symmetry: none | {rotational: n} about part z.
+# Part frame: z on the axis, z = 0 on the bottom face, hole 0 at phase_deg from +x.
+name: wheel_hub
+kind: stepped_disc
+stepped_disc:
+  bore_diameter_mm: 55
+  steps:
+    - {diameter_mm: 130, height_mm: 12}   # flange
+    - {diameter_mm: 70, height_mm: 35}    # hub
+  hole_circle: {diameter_mm: 100, count: 5, hole_diameter_mm: 13, phase_deg: 0}
+density_kg_m3: 7850   # forged steel
+look: {albedo: 0.55, specular: 0.6, shininess: 40}
+features:
+  - {id: bore, kind: circle, from: bore}
+  - {id: hole_0, kind: circle, from: hole, index: 0}
+  - {id: hole_1, kind: circle, from: hole, index: 1}
+  - {id: hole_2, kind: circle, from: hole, index: 2}
+  - {id: hole_3, kind: circle, from: hole, index: 3}
+  - {id: hole_4, kind: circle, from: hole, index: 4}
+grasps:
+  # Parallel jaws on the hub's outside, from above.
+  - {id: hub_outside, position_mm: [0, 0, 32], rpy_deg: [180, 0, 0], opening_mm: 80,
+     symmetry: {rotational: 5}}
+  # Jaws opening inside the bore.
+  - {id: bore_inside, position_mm: [0, 0, 37], rpy_deg: [180, 0, 0], opening_mm: 50,
+     symmetry: {rotational: 5}}
