@@ -197,7 +197,6 @@ struct Renderer::Impl {
 
   // The pinhole-to-distorted warp of the last camera, rebuilt when the camera changes.
   CameraIntrinsics map_camera;
-  int map_k = 0;
   cv::Mat map_x, map_y;
 
   Impl() {
@@ -329,12 +328,29 @@ struct Renderer::Impl {
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
   }
 
-  void draw(const Eigen::Matrix4f& projection) {
+  void clear_targets() {
     const float zero[4] = {0, 0, 0, 0};
-    const GLuint zero_id[4] = {0, 0, 0, 0};
     glClearBufferfv(GL_COLOR, 0, zero);
-    glClearBufferfv(GL_COLOR, 1, zero);
-    glClearBufferuiv(GL_COLOR, 2, zero_id);
+  }
+
+  // Radiance passes add into attachment 0 and leave depth and ids alone; the final pass
+  // writes depth and ids only, on cleared targets.
+  void accumulate_radiance(bool on) {
+    if (on) {
+      glEnablei(GL_BLEND, 0);
+      glBlendFunc(GL_ONE, GL_ONE);
+      glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    } else {
+      glDisablei(GL_BLEND, 0);
+      glColorMaski(0, GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+      const float zero[4] = {0, 0, 0, 0};
+      const GLuint zero_id[4] = {0, 0, 0, 0};
+      glClearBufferfv(GL_COLOR, 1, zero);
+      glClearBufferuiv(GL_COLOR, 2, zero_id);
+    }
+  }
+
+  void draw(const Eigen::Matrix4f& projection) {
     glClear(GL_DEPTH_BUFFER_BIT);
     glUniformMatrix4fv(glGetUniformLocation(program, "projection"), 1, GL_FALSE, projection.data());
     glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
@@ -345,23 +361,18 @@ struct Renderer::Impl {
     glReadPixels(0, 0, out.cols, out.rows, format, type, out.data);
   }
 
-  // For every pixel of the s-times upsampled distorted image, where it is in the
-  // s-times upsampled pinhole render (whose principal point is shifted by the margin).
-  void ensure_distortion_map(const CameraIntrinsics& c, int k, double margin_x, double margin_y) {
-    if (map_k == k && map_camera.width == c.width && map_camera.height == c.height &&
-        map_camera.fx == c.fx && map_camera.fy == c.fy && map_camera.cx == c.cx &&
-        map_camera.cy == c.cy && map_camera.distortion == c.distortion && !map_x.empty()) {
+  // For every pixel of the distorted image, where it is in the wider pinhole render (whose
+  // principal point is shifted by the margin).
+  void ensure_distortion_map(const CameraIntrinsics& c, double margin_x, double margin_y) {
+    if (map_camera.width == c.width && map_camera.height == c.height && map_camera.fx == c.fx &&
+        map_camera.fy == c.fy && map_camera.cx == c.cx && map_camera.cy == c.cy &&
+        map_camera.distortion == c.distortion && !map_x.empty()) {
       return;
     }
-    const int w = c.width * k, h = c.height * k;
     std::vector<cv::Point2f> distorted;
-    distorted.reserve(static_cast<std::size_t>(w) * h);
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        // Supersampled pixel centre in original pixel coordinates.
-        distorted.emplace_back(static_cast<float>((x + 0.5) / k - 0.5),
-                               static_cast<float>((y + 0.5) / k - 0.5));
-      }
+    distorted.reserve(static_cast<std::size_t>(c.width) * c.height);
+    for (int y = 0; y < c.height; ++y) {
+      for (int x = 0; x < c.width; ++x) distorted.emplace_back(x, y);
     }
     const cv::Matx33d K(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
     const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(c.distortion.data()));
@@ -369,19 +380,16 @@ struct Renderer::Impl {
     cv::undistortPoints(
         distorted, normalised, K, dist, cv::noArray(), cv::noArray(),
         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-9));
-    map_x.create(h, w, CV_32F);
-    map_y.create(h, w, CV_32F);
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const auto& p = normalised[static_cast<std::size_t>(y) * w + x];
-        const double u = c.fx * p.x + c.cx + margin_x;
-        const double v = c.fy * p.y + c.cy + margin_y;
-        map_x.at<float>(y, x) = static_cast<float>(k * (u + 0.5) - 0.5);
-        map_y.at<float>(y, x) = static_cast<float>(k * (v + 0.5) - 0.5);
+    map_x.create(c.height, c.width, CV_32F);
+    map_y.create(c.height, c.width, CV_32F);
+    for (int y = 0; y < c.height; ++y) {
+      for (int x = 0; x < c.width; ++x) {
+        const auto& p = normalised[static_cast<std::size_t>(y) * c.width + x];
+        map_x.at<float>(y, x) = static_cast<float>(c.fx * p.x + c.cx + margin_x);
+        map_y.at<float>(y, x) = static_cast<float>(c.fy * p.y + c.cy + margin_y);
       }
     }
     map_camera = c;
-    map_k = k;
   }
 };
 
@@ -397,67 +405,52 @@ RenderedView Renderer::render(const CameraIntrinsics& camera, const Eigen::Isome
 
   const int k = options.supersampling;
   const bool distort = has_distortion(camera);
-  // With distortion the pinhole image is rendered at twice the resolution, wider, and warped;
-  // bilinear warping is symmetric, so it blurs a little but moves no edge.
-  const int s = distort ? 2 : 1;
+  // With distortion a wider pinhole image is rendered and warped; bilinear warping is
+  // symmetric, so it blurs a little but moves no edge.
   const double margin_x = distort ? std::ceil(margin_fraction * camera.width) : 0;
   const double margin_y = distort ? std::ceil(margin_fraction * camera.height) : 0;
-  const int w = (camera.width + 2 * static_cast<int>(margin_x)) * s;
-  const int h = (camera.height + 2 * static_cast<int>(margin_y)) * s;
-  const double fx = s * camera.fx, fy = s * camera.fy;
-  const double cx = s * (camera.cx + margin_x + 0.5) - 0.5;
-  const double cy = s * (camera.cy + margin_y + 0.5) - 0.5;
+  const int w = camera.width + 2 * static_cast<int>(margin_x);
+  const int h = camera.height + 2 * static_cast<int>(margin_y);
+  const double cx = camera.cx + margin_x, cy = camera.cy + margin_y;
 
   gl.fill_vertices(camera_pose.inverse(), meshes, boards);
   gl.ensure_framebuffer(w, h);
   gl.prepare_draw(w, h, options);
 
-  // One pass a sample: pass i is shifted by the i-th N-rooks offset within the pixel.
+  // One pass a sample, added up in the radiance target: pass i is shifted by the i-th
+  // N-rooks offset within the pixel (shifting the scene by -o samples at centre + o).
   const int samples = k * k;
-  cv::Mat radiance = cv::Mat::zeros(h, w, CV_32F);
-  cv::Mat pass(h, w, CV_32F);
+  gl.clear_targets();
+  gl.accumulate_radiance(true);
   for (int i = 0; i < samples; ++i) {
     const double ox = (i + 0.5) / samples - 0.5;
     const double oy = (((i * (k + 1)) % samples) + 0.5) / samples - 0.5;  // a permutation
-    // Shifting the scene by -o puts the sample at pixel centre + o.
-    gl.draw(projection_from_k(fx, fy, cx - ox, cy - oy, w, h));
-    gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, pass);
-    radiance += pass;
+    gl.draw(projection_from_k(camera.fx, camera.fy, cx - ox, cy - oy, w, h));
   }
-  radiance *= 1.0 / samples;
   // Depth and ids from an unshifted pass: the surface seen through each pixel centre.
-  gl.draw(projection_from_k(fx, fy, cx, cy, w, h));
-  cv::Mat depth(h, w, CV_32F), ids(h, w, CV_16U);
+  gl.accumulate_radiance(false);
+  gl.draw(projection_from_k(camera.fx, camera.fy, cx, cy, w, h));
+  cv::Mat radiance(h, w, CV_32F), depth(h, w, CV_32F), ids(h, w, CV_16U);
+  gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, radiance);
   gl.read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth);
   gl.read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_SHORT, ids);
   if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
     throw std::runtime_error("renderer: GL error " + std::to_string(e));
   }
+  radiance *= 1.0 / samples;
 
-  cv::Mat radiance_s, depth_s, ids_s;
-  if (distort) {
-    gl.ensure_distortion_map(camera, s, margin_x, margin_y);
-    cv::remap(radiance, radiance_s, gl.map_x, gl.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-    cv::remap(depth, depth_s, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-    cv::remap(ids, ids_s, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-  } else {
-    radiance_s = radiance;
-    depth_s = depth;
-    ids_s = ids;
-  }
   RenderedView view;
   cv::Mat radiance_px;
-  if (s == 1) {
-    radiance_px = radiance_s;
-    view.depth_m = depth_s;
-    view.ids = ids_s;
+  if (distort) {
+    gl.ensure_distortion_map(camera, margin_x, margin_y);
+    cv::remap(radiance, radiance_px, gl.map_x, gl.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    // Depth and ids of the nearest sample: never a mix of two surfaces.
+    cv::remap(depth, view.depth_m, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    cv::remap(ids, view.ids, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
   } else {
-    cv::resize(radiance_s, radiance_px, cv::Size(camera.width, camera.height), 0, 0,
-               cv::INTER_AREA);
-    // Depth and ids of one sample per pixel: never a mix of two surfaces.
-    cv::resize(depth_s, view.depth_m, cv::Size(camera.width, camera.height), 0, 0,
-               cv::INTER_NEAREST);
-    cv::resize(ids_s, view.ids, cv::Size(camera.width, camera.height), 0, 0, cv::INTER_NEAREST);
+    radiance_px = radiance;
+    view.depth_m = depth;
+    view.ids = ids;
   }
   radiance_px *= options.exposure * 255.0;
   if (options.blur_sigma_px > 0) {
