@@ -329,6 +329,8 @@ struct Renderer::Impl {
   }
 
   void clear_targets() {
+    // Clears obey the colour masks, which the last frame's final pass left off for radiance.
+    glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     const float zero[4] = {0, 0, 0, 0};
     glClearBufferfv(GL_COLOR, 0, zero);
   }
@@ -336,13 +338,16 @@ struct Renderer::Impl {
   // Radiance passes add into attachment 0 and leave depth and ids alone; the final pass
   // writes depth and ids only, on cleared targets.
   void accumulate_radiance(bool on) {
+    const GLboolean radiance = on ? GL_TRUE : GL_FALSE;
+    const GLboolean truth = on ? GL_FALSE : GL_TRUE;
+    glColorMaski(0, radiance, radiance, radiance, radiance);
+    glColorMaski(1, truth, truth, truth, truth);
+    glColorMaski(2, truth, truth, truth, truth);
     if (on) {
       glEnablei(GL_BLEND, 0);
       glBlendFunc(GL_ONE, GL_ONE);
-      glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     } else {
       glDisablei(GL_BLEND, 0);
-      glColorMaski(0, GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
       const float zero[4] = {0, 0, 0, 0};
       const GLuint zero_id[4] = {0, 0, 0, 0};
       glClearBufferfv(GL_COLOR, 1, zero);

@@ -119,6 +119,24 @@ TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {
       << "the nearer surface is brighter (1/r^2)";
 }
 
+TEST(Render, EachFrameStartsFromNothing) {
+  render::Renderer renderer;
+  sim::Mesh square;
+  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
+  square.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 3};
+  const auto camera = reference_camera(0.0);
+  const auto first =
+      renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, render::RenderOptions{});
+  const auto second =
+      renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, render::RenderOptions{});
+  EXPECT_EQ(cv::norm(first.grey, second.grey, cv::NORM_INF), 0.0);
+  const auto empty =
+      renderer.render(camera, Eigen::Isometry3d::Identity(), {}, {}, render::RenderOptions{});
+  EXPECT_EQ(cv::countNonZero(empty.grey), 0);
+  EXPECT_EQ(cv::countNonZero(empty.ids), 0);
+}
+
 TEST(Render, RejectsBadArgumentsByName) {
   render::Renderer renderer;
   auto camera = reference_camera(0.0);
