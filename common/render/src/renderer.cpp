@@ -146,7 +146,7 @@ void append_chessboard(std::vector<Vertex>& out, const Eigen::Isometry3d& to_cam
   append_quad(out, to_camera, x2, y1, x3, y2, 0.9f, id);
 }
 
-void check_arguments(const CameraIntrinsics& c, const std::vector<MeshInstance>& meshes,
+void check_arguments(const geometry::CameraModel& c, const std::vector<MeshInstance>& meshes,
                      const RenderOptions& o) {
   if (c.width <= 0 || c.height <= 0 || c.width > 8192 || c.height > 8192) {
     throw std::invalid_argument("render: camera size must be in 1..8192, got " +
@@ -167,7 +167,7 @@ void check_arguments(const CameraIntrinsics& c, const std::vector<MeshInstance>&
   }
 }
 
-bool has_distortion(const CameraIntrinsics& c) {
+bool has_distortion(const geometry::CameraModel& c) {
   for (const double d : c.distortion) {
     if (d != 0) return true;
   }
@@ -196,7 +196,7 @@ struct Renderer::Impl {
   std::vector<Vertex> vertices;
 
   // The pinhole-to-distorted warp of the last camera, rebuilt when the camera changes.
-  CameraIntrinsics map_camera;
+  geometry::CameraModel map_camera;
   cv::Mat map_x, map_y;
 
   Impl() {
@@ -368,7 +368,7 @@ struct Renderer::Impl {
 
   // For every pixel of the distorted image, where it is in the wider pinhole render (whose
   // principal point is shifted by the margin).
-  void ensure_distortion_map(const CameraIntrinsics& c, double margin_x, double margin_y) {
+  void ensure_distortion_map(const geometry::CameraModel& c, double margin_x, double margin_y) {
     if (map_camera.width == c.width && map_camera.height == c.height && map_camera.fx == c.fx &&
         map_camera.fy == c.fy && map_camera.cx == c.cx && map_camera.cy == c.cy &&
         map_camera.distortion == c.distortion && !map_x.empty()) {
@@ -401,7 +401,8 @@ struct Renderer::Impl {
 Renderer::Renderer() : impl_(std::make_unique<Impl>()) {}
 Renderer::~Renderer() = default;
 
-RenderedView Renderer::render(const CameraIntrinsics& camera, const Eigen::Isometry3d& camera_pose,
+RenderedView Renderer::render(const geometry::CameraModel& camera,
+                              const Eigen::Isometry3d& camera_pose,
                               const std::vector<MeshInstance>& meshes,
                               const std::vector<Chessboard>& boards, const RenderOptions& options) {
   check_arguments(camera, meshes, options);

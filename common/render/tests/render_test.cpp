@@ -13,8 +13,8 @@ using namespace binpick;
 namespace {
 
 // The reference cell's camera (DESIGN §7): 640x480, f = 12 mm / 7.4 um.
-render::CameraIntrinsics reference_camera(double k1) {
-  render::CameraIntrinsics c;
+geometry::CameraModel reference_camera(double k1) {
+  geometry::CameraModel c;
   c.fx = 1621.6;
   c.fy = 1622.4;
   c.cx = 322.3;
@@ -35,7 +35,7 @@ render::Chessboard tilted_board() {
   return b;
 }
 
-std::vector<cv::Point2f> projected_corners(const render::CameraIntrinsics& c,
+std::vector<cv::Point2f> projected_corners(const geometry::CameraModel& c,
                                            const render::Chessboard& b) {
   std::vector<cv::Point3d> object;
   for (const auto& p : render::chessboard_corners(b)) {
@@ -54,7 +54,7 @@ struct CornerErrors {
 };
 
 // Renders the board, finds its corners as a calibration tool would, compares with truth.
-CornerErrors corner_errors(const render::CameraIntrinsics& camera) {
+CornerErrors corner_errors(const geometry::CameraModel& camera) {
   render::Renderer renderer;
   const auto board = tilted_board();
   render::RenderOptions options;

@@ -28,38 +28,40 @@
   F(header) F(status) F(reason) F(grasp_id) F(vertical_approach) F(waypoints)
 #define BINPICK_FIELDS_RobotCommand(F) F(header) F(kind) F(waypoints)
 #define BINPICK_FIELDS_RobotCommandResult(F) F(header) F(status) F(reason) F(flange_pose)
-#define BINPICK_FIELDS_RobotState(F)                                                \
-  F(cell_id)                                                                        \
-  F(instance)                                                                       \
-  F(header)                                                                         \
-  F(flange_pose) F(moving) F(holding_part) F(gripper_opening) F(connected) F(fault) \
-      F(fault_reason) F(last_command_id)
+#define BINPICK_FIELDS_RobotState(F)                                                 \
+  F(cell_id)                                                                         \
+  F(instance)                                                                        \
+  F(header)                                                                          \
+  F(flange_pose)                                                                     \
+  F(moving) F(holding_part) F(gripper_opening) F(connected) F(fault) F(fault_reason) \
+      F(last_command_id)
 #define BINPICK_FIELDS_Heartbeat(F) \
   F(cell_id) F(instance) F(header) F(service) F(version) F(started_ns) F(count)
 #define BINPICK_FIELDS_ServiceStatus(F) F(cell_id) F(instance) F(header) F(state) F(detail)
 #define BINPICK_FIELDS_CycleEvent(F) F(header) F(pick_id) F(event) F(detail)
-#define BINPICK_FIELDS_PickRecord(F)                                                       \
-  F(cell_id)                                                                               \
-  F(pick_id)                                                                               \
-  F(header)                                                                                \
-  F(part) F(status) F(reason) F(grasp_id) F(attempts) F(pick_pose) F(offset) F(started_ns) \
-      F(finished_ns)
+#define BINPICK_FIELDS_PickRecord(F) \
+  F(cell_id)                         \
+  F(pick_id)                         \
+  F(header)                          \
+  F(part)                            \
+  F(status) F(reason) F(grasp_id) F(attempts) F(pick_pose) F(offset) F(started_ns) F(finished_ns)
 #define BINPICK_FIELDS_PartPose(F) F(id) F(part) F(pose)
 #define BINPICK_FIELDS_World(F) \
   F(header) F(step) F(flange_pose) F(gripper_closed) F(held_part) F(parts)
 
 // Nested (non-topic) structs: X(name) for the binpick module.
-#define BINPICK_NESTED_STRUCTS(X)                                                              \
-  X(Vector3)                                                                                   \
-  X(Quaternion)                                                                                \
-  X(Pose)                                                                                      \
-  X(Offset6D) X(Point2) X(Header) X(CandidateHint) X(Image) X(Candidate) X(FeatureObservation) \
-      X(Waypoint)
+#define BINPICK_NESTED_STRUCTS(X) \
+  X(Vector3)                      \
+  X(Quaternion)                   \
+  X(Pose)                         \
+  X(Offset6D)                     \
+  X(Point2) X(Header) X(CandidateHint) X(Image) X(Candidate) X(FeatureObservation) X(Waypoint)
 
 // Topic types of the binpick module: X(name).
-#define BINPICK_TOPIC_TYPES(X)                                                                  \
-  X(CaptureRequest)                                                                             \
-  X(StereoFrame)                                                                                \
-  X(Candidates)                                                                                 \
-  X(PoseEstimate) X(GraspPlan) X(RobotCommand) X(RobotCommandResult) X(RobotState) X(Heartbeat) \
-      X(ServiceStatus) X(CycleEvent) X(PickRecord)
+#define BINPICK_TOPIC_TYPES(X)                                                                   \
+  X(CaptureRequest)                                                                              \
+  X(StereoFrame)                                                                                 \
+  X(Candidates)                                                                                  \
+  X(PoseEstimate)                                                                                \
+  X(GraspPlan) X(RobotCommand) X(RobotCommandResult) X(RobotState) X(Heartbeat) X(ServiceStatus) \
+      X(CycleEvent) X(PickRecord)

@@ -2,8 +2,7 @@
 // of metal parts and calibration targets as a real camera with lens distortion would see
 // them, plus exact metric depth and per-pixel instance ids for ground truth.
 //
-// Conventions are OpenCV's: camera x right, y down, z forward; pixel (0, 0) is the centre of
-// the top-left pixel; distortion (k1, k2, p1, p2, k3) as in cv::projectPoints.
+// Cameras are geometry::CameraModel, in OpenCV's conventions.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -13,17 +12,10 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "binpick/geometry/camera.hpp"
 #include "binpick/sim/mesh.hpp"
 
 namespace binpick::render {
-
-struct CameraIntrinsics {
-  int width = 640;
-  int height = 480;
-  double fx = 1622, fy = 1622;
-  double cx = 319.5, cy = 239.5;
-  std::array<double, 5> distortion{};  // k1, k2, p1, p2, k3
-};
 
 struct RenderOptions {
   // k x k samples a pixel, placed as N-rooks (every sample on its own row and column of a
@@ -75,7 +67,7 @@ class Renderer {
 
   // `camera_pose`: camera frame in world. Throws std::invalid_argument naming the bad
   // argument (empty mesh, non-positive size or focal length, supersampling outside 1..8).
-  RenderedView render(const CameraIntrinsics& camera, const Eigen::Isometry3d& camera_pose,
+  RenderedView render(const geometry::CameraModel& camera, const Eigen::Isometry3d& camera_pose,
                       const std::vector<MeshInstance>& meshes,
                       const std::vector<Chessboard>& boards, const RenderOptions& options);
 

@@ -1,0 +1,43 @@
+# The cell: one robot with a stereo camera on its flange above one bin. Millimetres and
+# degrees here; metres and radians inside. Poses: position_mm [x, y, z] and rpy_deg
+# [rx, ry, rz] with R = Rz(rz) * Ry(ry) * Rx(rx) (fixed axes), in the robot base frame
+# unless said otherwise. This file is the reference cell of DESIGN §7.
+cell_id: cell-1
+
+bin:
+  inner_size_mm: [500, 380]
+  wall_height_mm: 200
+  wall_thickness_mm: 10
+  floor_thickness_mm: 10
+  pose: {position_mm: [650, 0, 0], rpy_deg: [0, 0, 0]}   # floor centre, z up
+
+# The nominal stereo camera: what the data sheets say. The real rig differs; the cell uses
+# calibration (config/calibration/), never these values, for measurement.
+camera:
+  width_px: 640
+  height_px: 480
+  focal_length_mm: 12
+  pixel_pitch_um: 7.4
+  distortion: [-0.1, 0, 0, 0, 0]   # k1, k2, p1, p2, k3 (OpenCV)
+  baseline_mm: 100                 # right camera along +x of the left one, parallel axes
+  hand_eye: {position_mm: [-50, 0, 80], rpy_deg: [0, 0, 0]}   # left camera in the flange
+
+poses:
+  overview_height_mm: 1400   # left camera above the bin floor, looking down
+  fine_distance_mm: 500      # left camera above a candidate
+
+# The simulation twin's error model (DESIGN §7 defaults).
+sim:
+  seed: 1                    # draws the true rig and hand-eye from the nominal ones
+  rig_perturbation:
+    focal_px: 3
+    principal_px: 2
+    distortion_k1: 0.005
+    extrinsic_deg: 0.2
+    extrinsic_mm: 1.0
+  image_noise_grey: 2
+  blur_sigma_px: 0.7
+  supersampling: 4
+  exposure: 1.0
+  robot_repeatability_mm: 0.05
+  robot_repeatability_deg: 0.01

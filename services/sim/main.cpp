@@ -1,0 +1,227 @@
+// binpick-sim: the simulated robot controller. Parses its flags, loads the optional settings
+// file, and serves the robot protocol on 127.0.0.1 until SIGINT or SIGTERM.
+#include <signal.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <numbers>
+#include <random>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "binpick/config/config.hpp"
+#include "binpick/log/log.hpp"
+#include "controller.hpp"
+#include "server.hpp"
+
+namespace {
+
+constexpr const char* usage = R"(usage: binpick-sim [options]
+
+Simulated robot controller: serves the robot protocol (common/protocol/PROTOCOL.md) on
+127.0.0.1 to one robot gateway at a time, moves the flange on straight lines with trapezoidal
+speed profiles, and runs the gripper. Prints "listening on 127.0.0.1:<port>" once ready.
+
+options (each overrides the settings file):
+  --config FILE       settings file (YAML, every key optional; see below)
+  --port N            TCP port (default 30700; 0: any free port)
+  --time-scale X      run motions and the gripper X times faster, 0 < X <= 1000 (default 1)
+  --seed N            seed of the robot error model (default 1)
+  --no-error-model    report poses exactly at their targets (default: repeatability
+                      ~0.05 mm and ~0.01 deg)
+  --log-level L       debug, info, warn or error (default info)
+  --help              this text
+  --version           the version
+
+settings file (SI units unless the key says otherwise):
+  port: 30700
+  time_scale: 1
+  seed: 1
+  error_model: {enabled: true, repeatability_mm: 0.05, repeatability_deg: 0.01}
+  workspace: {min: [-1, -1, 0], max: [1, 1, 1.5]}         # flange origin, robot base frame
+  limits: {speed: 1, accel: 5, angular_speed: 3, angular_accel: 15}
+  home: [0.5, 0, 0.9, 1, 0, 0, 0]                          # x y z qx qy qz qw
+  gripper: {max_opening: 0.085, stroke_time: 0.3}
+  link_timeout: 1
+
+Start-up errors exit with status 2 and one line on stderr.
+)";
+
+struct Settings {
+  binpick::sim::ControllerConfig controller;
+  binpick::sim::ServerConfig server;
+};
+
+[[noreturn]] void usage_error(const std::string& problem) {
+  std::cerr << "binpick-sim: " << problem << " (see binpick-sim --help)\n";
+  std::exit(2);
+}
+
+double parse_double(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(v)) {
+    usage_error(option + ": expected a number, got '" + text + "'");
+  }
+  return v;
+}
+
+long long parse_integer(const std::string& option, const std::string& text, long long max) {
+  char* end = nullptr;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || v < 0 || v > max) {
+    usage_error(option + ": expected an integer in [0, " + std::to_string(max) + "], got '" + text +
+                "'");
+  }
+  return v;
+}
+
+std::vector<double> numbers(const binpick::config::Value& value, std::size_t count,
+                            const char* what) {
+  const auto list = value.as_list();
+  if (list.size() != count) value.fail(std::string("expected ") + what);
+  std::vector<double> out;
+  out.reserve(count);
+  for (const auto& item : list) out.push_back(item.as_double());
+  return out;
+}
+
+Eigen::Vector3d vector3(const binpick::config::Value& value) {
+  const auto v = numbers(value, 3, "[x, y, z] in m");
+  return {v[0], v[1], v[2]};
+}
+
+// The settings file; anything it does not set keeps the defaults of ControllerConfig and
+// ServerConfig. The controller checks the values as a whole (check()).
+void load_settings(const std::string& path, Settings& s) {
+  const auto file = binpick::config::load_file(path);
+  const auto top = file.as_map({"port", "time_scale", "seed", "error_model", "workspace", "limits",
+                                "home", "gripper", "link_timeout"});
+  auto& c = s.controller;
+  s.server.port = static_cast<std::uint16_t>(top.get("port", std::int64_t{30700}, 0, 65535));
+  c.time_scale = top.get("time_scale", c.time_scale, 1e-9, 1000);
+  c.seed = static_cast<std::uint64_t>(
+      top.get("seed", static_cast<std::int64_t>(c.seed), 0, std::int64_t{1} << 62));
+  c.link_timeout = top.get("link_timeout", c.link_timeout, 1e-3, 60);
+  if (const auto v = top.optional("error_model")) {
+    const auto m = v->as_map({"enabled", "repeatability_mm", "repeatability_deg"});
+    c.error_model = m.get("enabled", c.error_model);
+    c.repeatability = m.get("repeatability_mm", c.repeatability * 1e3, 0, 10) * 1e-3;
+    c.repeatability_angle =
+        m.get("repeatability_deg", c.repeatability_angle * 180 / std::numbers::pi, 0, 10) *
+        std::numbers::pi / 180;
+  }
+  if (const auto v = top.optional("workspace")) {
+    const auto m = v->as_map({"min", "max"});
+    c.workspace_min = vector3(m.required("min"));
+    c.workspace_max = vector3(m.required("max"));
+  }
+  if (const auto v = top.optional("limits")) {
+    const auto m = v->as_map({"speed", "accel", "angular_speed", "angular_accel"});
+    c.max_speed = m.get("speed", c.max_speed, 1e-6, 10);
+    c.max_accel = m.get("accel", c.max_accel, 1e-6, 100);
+    c.max_angular_speed = m.get("angular_speed", c.max_angular_speed, 1e-6, 100);
+    c.max_angular_accel = m.get("angular_accel", c.max_angular_accel, 1e-6, 1000);
+  }
+  if (const auto v = top.optional("home")) {
+    const auto h = numbers(*v, 7, "[x, y, z, qx, qy, qz, qw]");
+    c.home = {h[0], h[1], h[2], h[3], h[4], h[5], h[6]};
+  }
+  if (const auto v = top.optional("gripper")) {
+    const auto m = v->as_map({"max_opening", "stroke_time"});
+    c.gripper_max_opening = m.get("max_opening", c.gripper_max_opening, 1e-4, 1);
+    c.gripper_stroke_time = m.get("stroke_time", c.gripper_stroke_time, 1e-3, 10);
+  }
+}
+
+Settings parse(const std::vector<std::string>& args) {
+  Settings s;
+  // The file first, wherever --config stands, so that every flag overrides it.
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--config") {
+      if (i + 1 >= args.size()) usage_error("--config needs a value");
+      load_settings(args[i + 1], s);
+    }
+  }
+  auto level = binpick::log::Level::info;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const auto& a = args[i];
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) usage_error(a + " needs a value");
+      return args[++i];
+    };
+    if (a == "--config") {
+      value();
+    } else if (a == "--port") {
+      s.server.port = static_cast<std::uint16_t>(parse_integer(a, value(), 65535));
+    } else if (a == "--time-scale") {
+      s.controller.time_scale = parse_double(a, value());
+    } else if (a == "--seed") {
+      s.controller.seed = static_cast<std::uint64_t>(parse_integer(a, value(), 1LL << 62));
+    } else if (a == "--no-error-model") {
+      s.controller.error_model = false;
+    } else if (a == "--log-level") {
+      const auto l = binpick::log::parse_level(value());
+      if (!l) usage_error("--log-level: expected debug, info, warn or error");
+      level = *l;
+    } else {
+      usage_error("unknown option '" + a + "'");
+    }
+  }
+  binpick::log::set_level(level);
+  if (const auto problem = binpick::sim::check(s.controller)) usage_error(*problem);
+  return s;
+}
+
+binpick::sim::Server* running_server = nullptr;
+
+void on_signal(int) {
+  if (running_server) running_server->stop();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  for (const auto& a : args) {
+    if (a == "--help" || a == "-h") {
+      std::cout << usage;
+      return 0;
+    }
+    if (a == "--version") {
+      std::cout << "binpick-sim " << BINPICK_VERSION << "\n";
+      return 0;
+    }
+  }
+  binpick::log::init("binpick-sim", "", binpick::log::Level::info);
+  Settings settings;
+  try {
+    settings = parse(args);
+  } catch (const binpick::config::ConfigError& e) {
+    std::cerr << e.what() << "\n";
+    return binpick::config::exit_config_error;
+  }
+  // A new boot id at every start tells the gateway that the id memory is gone.
+  settings.controller.boot_id = std::random_device{}() & binpick::protocol::kMaxId;
+
+  binpick::sim::Controller controller(settings.controller);
+  try {
+    binpick::sim::Server server(controller, settings.server);
+    running_server = &server;
+    struct sigaction action {};
+    action.sa_handler = on_signal;
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
+    std::cout << "listening on 127.0.0.1:" << server.port() << std::endl;
+    LOG_INFO << "listening on 127.0.0.1:" << server.port() << " boot id " << controller.boot_id()
+             << " time scale " << settings.controller.time_scale;
+    server.run();
+    running_server = nullptr;
+  } catch (const std::system_error& e) {
+    std::cerr << "binpick-sim: " << e.what() << "\n";
+    return running_server ? 1 : 2;
+  }
+  return 0;
+}
