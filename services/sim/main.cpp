@@ -11,6 +11,7 @@
 #include <system_error>
 #include <vector>
 
+#include "binpick/config/args.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/log/log.hpp"
 #include "controller.hpp"
@@ -55,41 +56,11 @@ struct Settings {
 };
 
 [[noreturn]] void usage_error(const std::string& problem) {
-  std::cerr << "binpick-sim: " << problem << " (see binpick-sim --help)\n";
-  std::exit(2);
-}
-
-double parse_double(const std::string& option, const std::string& text) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0' || !std::isfinite(v)) {
-    usage_error(option + ": expected a number, got '" + text + "'");
-  }
-  return v;
-}
-
-long long parse_integer(const std::string& option, const std::string& text, long long max) {
-  char* end = nullptr;
-  const long long v = std::strtoll(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || v < 0 || v > max) {
-    usage_error(option + ": expected an integer in [0, " + std::to_string(max) + "], got '" + text +
-                "'");
-  }
-  return v;
-}
-
-std::vector<double> numbers(const binpick::config::Value& value, std::size_t count,
-                            const char* what) {
-  const auto list = value.as_list();
-  if (list.size() != count) value.fail(std::string("expected ") + what);
-  std::vector<double> out;
-  out.reserve(count);
-  for (const auto& item : list) out.push_back(item.as_double());
-  return out;
+  binpick::config::usage_error("binpick-sim", problem);
 }
 
 Eigen::Vector3d vector3(const binpick::config::Value& value) {
-  const auto v = numbers(value, 3, "[x, y, z] in m");
+  const auto v = value.as_numbers(3);
   return {v[0], v[1], v[2]};
 }
 
@@ -126,7 +97,7 @@ void load_settings(const std::string& path, Settings& s) {
     c.max_angular_accel = m.get("angular_accel", c.max_angular_accel, 1e-6, 1000);
   }
   if (const auto v = top.optional("home")) {
-    const auto h = numbers(*v, 7, "[x, y, z, qx, qy, qz, qw]");
+    const auto h = v->as_numbers(7);  // x, y, z, qx, qy, qz, qw
     c.home = {h[0], h[1], h[2], h[3], h[4], h[5], h[6]};
   }
   if (const auto v = top.optional("gripper")) {
@@ -146,28 +117,24 @@ Settings parse(const std::vector<std::string>& args) {
     }
   }
   auto level = binpick::log::Level::info;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const auto& a = args[i];
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) usage_error(a + " needs a value");
-      return args[++i];
-    };
-    if (a == "--config") {
-      value();
-    } else if (a == "--port") {
-      s.server.port = static_cast<std::uint16_t>(parse_integer(a, value(), 65535));
-    } else if (a == "--time-scale") {
-      s.controller.time_scale = parse_double(a, value());
-    } else if (a == "--seed") {
-      s.controller.seed = static_cast<std::uint64_t>(parse_integer(a, value(), 1LL << 62));
-    } else if (a == "--no-error-model") {
+  binpick::config::ArgReader reader("binpick-sim", args);
+  while (reader.next()) {
+    if (reader.is("--config")) {
+      reader.value();  // read above
+    } else if (reader.is("--port")) {
+      s.server.port = static_cast<std::uint16_t>(reader.integer(0, 65535));
+    } else if (reader.is("--time-scale")) {
+      s.controller.time_scale = reader.number(-1e9, 1e9);  // check() states the range
+    } else if (reader.is("--seed")) {
+      s.controller.seed = static_cast<std::uint64_t>(reader.integer(0, std::int64_t{1} << 62));
+    } else if (reader.is("--no-error-model")) {
       s.controller.error_model = false;
-    } else if (a == "--log-level") {
-      const auto l = binpick::log::parse_level(value());
-      if (!l) usage_error("--log-level: expected debug, info, warn or error");
+    } else if (reader.is("--log-level")) {
+      const auto l = binpick::log::parse_level(reader.value());
+      if (!l) reader.fail("--log-level: expected debug, info, warn or error");
       level = *l;
     } else {
-      usage_error("unknown option '" + a + "'");
+      reader.unknown();
     }
   }
   binpick::log::set_level(level);

@@ -137,17 +137,7 @@ void apply_environment(TransportSettings& transport) {
 
 std::string default_qos_path() {
   if (const char* v = std::getenv("BINPICK_QOS_FILE")) return v;
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    // build/<vendor>/bin/<exe> -> <source>/config/qos.yaml through the build's link.
-    for (auto dir = exe.parent_path(); !dir.empty() && dir != dir.root_path();
-         dir = dir.parent_path()) {
-      const auto candidate = dir / "config" / "qos.yaml";
-      if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();
-    }
-  }
-  return "/etc/binpick/qos.yaml";
+  return config::default_config_path("qos.yaml");
 }
 
 }  // namespace binpick::bus

@@ -15,20 +15,8 @@ using config::Value;
 constexpr double mm = 1e-3;
 constexpr double deg = M_PI / 180;
 
-std::vector<double> numbers(const Value& v, std::size_t count, double min = -1e9,
-                            double max = 1e9) {
-  const auto items = v.as_list();
-  if (items.size() != count) {
-    v.fail("expected a list of " + std::to_string(count) + " numbers, got " +
-           std::to_string(items.size()));
-  }
-  std::vector<double> out;
-  for (const auto& item : items) out.push_back(item.as_double(min, max));
-  return out;
-}
-
 Eigen::Vector3d vector3(const Value& v, double scale, double min = -1e9, double max = 1e9) {
-  const auto n = numbers(v, 3, min, max);
+  const auto n = v.as_numbers(3, min, max);
   return Eigen::Vector3d(n[0], n[1], n[2]) * scale;
 }
 
@@ -42,7 +30,7 @@ sim::Bin read_bin(const Value& v) {
   const Map m = v.as_map(
       {"inner_size_mm", "wall_height_mm", "wall_thickness_mm", "floor_thickness_mm", "pose"});
   sim::Bin bin;
-  const auto size = numbers(m.required("inner_size_mm"), 2, 1, 10000);
+  const auto size = m.required("inner_size_mm").as_numbers(2, 1, 10000);
   bin.inner_size_x = size[0] * mm;
   bin.inner_size_y = size[1] * mm;
   bin.wall_height = m.required("wall_height_mm").as_double(1, 5000) * mm;
@@ -64,7 +52,7 @@ geometry::StereoRig read_camera(const Value& v) {
   c.cx = (c.width - 1) / 2.0;
   c.cy = (c.height - 1) / 2.0;
   if (const auto d = m.optional("distortion")) {
-    const auto k = numbers(*d, 5, -10, 10);
+    const auto k = d->as_numbers(5, -10, 10);
     std::copy(k.begin(), k.end(), c.distortion.begin());
   }
   geometry::StereoRig rig;

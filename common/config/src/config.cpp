@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -142,6 +143,18 @@ std::vector<Value> Value::as_list() const {
   return out;
 }
 
+std::vector<double> Value::as_numbers(std::size_t count, double min, double max) const {
+  const auto items = as_list();
+  if (items.size() != count) {
+    fail("expected a list of " + std::to_string(count) + " numbers, got " +
+         std::to_string(items.size()));
+  }
+  std::vector<double> out;
+  out.reserve(count);
+  for (const auto& item : items) out.push_back(item.as_double(min, max));
+  return out;
+}
+
 Map Value::as_map(std::initializer_list<std::string_view> allowed) const {
   if (!node_.IsMap()) fail("expected a map, got " + describe(node_));
   std::vector<std::string> seen;
@@ -243,6 +256,23 @@ Value load_file(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   return load_string(text.str(), path);
+}
+
+std::string default_config_path(const std::string& relative) {
+  std::error_code ec;
+  if (const char* dir = std::getenv("BINPICK_CONFIG_DIR")) {
+    const auto candidate = std::filesystem::path(dir) / relative;
+    if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();
+  }
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    for (auto dir = exe.parent_path(); !dir.empty() && dir != dir.root_path();
+         dir = dir.parent_path()) {
+      const auto candidate = dir / "config" / relative;
+      if (std::filesystem::is_regular_file(candidate, ec)) return candidate.string();
+    }
+  }
+  return (std::filesystem::path("/etc/binpick") / relative).string();
 }
 
 }  // namespace binpick::config

@@ -1,1 +1,1 @@
-binpick_add_test(config_test SOURCES config_test.cpp LIBS binpick_config binpick_test_headers LABELS unit NEUTRAL)
+binpick_add_test(config_test SOURCES config_test.cpp args_test.cpp LIBS binpick_config binpick_test_headers LABELS unit NEUTRAL)

@@ -28,6 +28,7 @@ layout(location = 1) in vec3 normal;     // camera frame
 layout(location = 2) in float albedo;
 layout(location = 3) in float id;
 uniform mat4 projection;
+invariant gl_Position;  // the depth pre-pass and the shading pass must agree bit for bit
 out vec3 v_position;
 out vec3 v_normal;
 out float v_albedo;
@@ -361,6 +362,20 @@ struct Renderer::Impl {
     glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
   }
 
+  // One radiance sample: a depth-only pass, then shading of exactly the nearest surface.
+  // Blending adds every fragment that passes the depth test when it is drawn, so without
+  // the pre-pass a far surface drawn first would shine through a near one.
+  void draw_radiance_sample(const Eigen::Matrix4f& projection) {
+    glColorMaski(0, GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+    draw(projection);
+    glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    glDepthFunc(GL_EQUAL);
+    glDepthMask(GL_FALSE);
+    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LESS);
+  }
+
   void read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out) {
     glReadBuffer(attachment);
     glReadPixels(0, 0, out.cols, out.rows, format, type, out.data);
@@ -431,7 +446,7 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
   for (int i = 0; i < samples; ++i) {
     const double ox = (i + 0.5) / samples - 0.5;
     const double oy = (((i * (k + 1)) % samples) + 0.5) / samples - 0.5;  // a permutation
-    gl.draw(projection_from_k(camera.fx, camera.fy, cx - ox, cy - oy, w, h));
+    gl.draw_radiance_sample(projection_from_k(camera.fx, camera.fy, cx - ox, cy - oy, w, h));
   }
   // Depth and ids from an unshifted pass: the surface seen through each pixel centre.
   gl.accumulate_radiance(false);

@@ -119,6 +119,24 @@ TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {
       << "the nearer surface is brighter (1/r^2)";
 }
 
+TEST(Render, NearSurfacesHideFarOnesInTheImageToo) {
+  render::Renderer renderer;
+  sim::Mesh square;
+  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
+  square.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 1};
+  const render::MeshInstance far{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.45)), 2};
+  const auto camera = reference_camera(0.0);
+  const auto alone =
+      renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, render::RenderOptions{});
+  // Drawn far first and near first: the image must be the near square's alone.
+  for (const auto& order : {std::vector{far, near}, std::vector{near, far}}) {
+    const auto both =
+        renderer.render(camera, Eigen::Isometry3d::Identity(), order, {}, render::RenderOptions{});
+    EXPECT_EQ(both.grey.at<std::uint8_t>(238, 322), alone.grey.at<std::uint8_t>(238, 322));
+  }
+}
+
 TEST(Render, EachFrameStartsFromNothing) {
   render::Renderer renderer;
   sim::Mesh square;

@@ -258,4 +258,16 @@ std::vector<std::array<int, 3>> triangulate_polygon(const std::vector<Eigen::Vec
   return triangles;
 }
 
+Mesh box_mesh(const Eigen::Vector3d& h) {
+  Mesh m;
+  for (int i = 0; i < 8; ++i) {
+    m.vertices.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(),
+                            (i & 4) ? h.z() : -h.z());
+  }
+  // Two triangles a face, counter-clockwise seen from outside.
+  m.triangles = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
+                 {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+  return m;
+}
+
 }  // namespace binpick::sim

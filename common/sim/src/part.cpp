@@ -38,14 +38,8 @@ double non_negative_mm(const Value& v) {
 }
 
 Eigen::VectorXd numbers(const Value& v, int count) {
-  const auto items = v.as_list();
-  if (static_cast<int>(items.size()) != count) {
-    v.fail("expected a list of " + std::to_string(count) + " numbers, got " +
-           std::to_string(items.size()));
-  }
-  Eigen::VectorXd out(count);
-  for (int i = 0; i < count; ++i) out[i] = items[i].as_double();
-  return out;
+  const auto n = v.as_numbers(static_cast<std::size_t>(count));
+  return Eigen::Map<const Eigen::VectorXd>(n.data(), count);
 }
 
 SteppedDisc parse_stepped_disc(const Value& v) {

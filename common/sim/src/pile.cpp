@@ -270,24 +270,15 @@ struct PileWorld::World {
   // Floor and walls as separate static boxes: one compound bin would make every contact with it
   // compound-against-compound.
   void add_bin() {
-    const double t = bin.wall_thickness;
-    const double h = bin.wall_height;
-    const double x = bin.inner_size_x / 2;
-    const double y = bin.inner_size_y / 2;
-    const auto add = [&](const Eigen::Vector3d& centre, const Eigen::Vector3d& half_extents) {
-      btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, &add_box(half_extents));
+    for (const auto& box : bin_boxes(bin)) {
+      btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, &add_box(box.half_extents));
       info.m_startWorldTransform.setIdentity();
-      info.m_startWorldTransform.setOrigin(to_bt(centre));
+      info.m_startWorldTransform.setOrigin(to_bt(box.pose.translation()));
       info.m_friction = static_cast<btScalar>(friction);
       statics.push_back(std::make_unique<btRigidBody>(info));
       statics.back()->setUserIndex(-1);
       world.addRigidBody(statics.back().get());
-    };
-    add({0, 0, -bin.floor_thickness / 2}, {x + t, y + t, bin.floor_thickness / 2});
-    add({x + t / 2, 0, h / 2}, {t / 2, y + t, h / 2});
-    add({-x - t / 2, 0, h / 2}, {t / 2, y + t, h / 2});
-    add({0, y + t / 2, h / 2}, {x, t / 2, h / 2});
-    add({0, -y - t / 2, h / 2}, {x, t / 2, h / 2});
+    }
   }
 
   void add_part(int id, const Eigen::Isometry3d& body_pose) {
@@ -493,6 +484,24 @@ const Pile& PileWorld::remove_and_settle(int id) {
   world_->record_poses();
   world_->pile.settle_wall_ms = 1e3 * seconds_since(start);
   return world_->pile;
+}
+
+std::vector<Box> bin_boxes(const Bin& bin) {
+  const double t = bin.wall_thickness;
+  const double h = bin.wall_height;
+  const double x = bin.inner_size_x / 2;
+  const double y = bin.inner_size_y / 2;
+  const auto box = [](const Eigen::Vector3d& centre, const Eigen::Vector3d& half_extents) {
+    Box b;
+    b.pose.translation() = centre;
+    b.half_extents = half_extents;
+    return b;
+  };
+  return {box({0, 0, -bin.floor_thickness / 2}, {x + t, y + t, bin.floor_thickness / 2}),
+          box({x + t / 2, 0, h / 2}, {t / 2, y + t, h / 2}),
+          box({-x - t / 2, 0, h / 2}, {t / 2, y + t, h / 2}),
+          box({0, y + t / 2, h / 2}, {x, t / 2, h / 2}),
+          box({0, -y - t / 2, h / 2}, {x, t / 2, h / 2})};
 }
 
 Pile make_pile(const PartModel& part, const Bin& bin, const PileOptions& options) {

@@ -457,5 +457,12 @@ TEST(Part, MissingOrNoFeaturesAreErrors) {
   }
 }
 
+TEST(Mesh, BoxIsWatertightWithItsVolume) {
+  const auto box = box_mesh({0.1, 0.2, 0.3});
+  const auto check = check_watertight(box);
+  EXPECT_TRUE(check.watertight) << check.problem;
+  EXPECT_NEAR(volume(box), 0.2 * 0.4 * 0.6, 1e-12);
+}
+
 }  // namespace
 }  // namespace binpick::sim

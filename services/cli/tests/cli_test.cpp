@@ -2,9 +2,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
 
@@ -72,6 +77,64 @@ TEST(Cli, BadQosFileIsOneLineNamingFileKeyAndLineWithExitCode2) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.err.find(path + ":"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("profiles.image.depth: expected an integer"), std::string::npos) << r.err;
+}
+
+TEST(Cli, SimRenderWritesImagesAndTruthThatAgree) {
+  const testkit::TempDir dir;
+  const auto out = dir.path() + "/scene";
+  const auto r = run_binpick("sim render --part connecting_rod --parts 6 --seed 6 --out " + out +
+                             " --json " + dir.path() + "/timing.json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto ids = cv::imread(out + "/ids_left.png", cv::IMREAD_UNCHANGED);
+  const auto depth = cv::imread(out + "/depth_left.png", cv::IMREAD_UNCHANGED);
+  const auto left = cv::imread(out + "/left.png", cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(ids.type(), CV_16UC1);
+  ASSERT_EQ(depth.type(), CV_16UC1);
+  ASSERT_EQ(left.type(), CV_8UC1);
+  EXPECT_EQ(left.size(), cv::Size(640, 480));
+  const auto truth = nlohmann::json::parse(std::ifstream(out + "/truth.json"));
+  ASSERT_EQ(truth["parts"].size(), 6u);
+  const double unit = truth["depth_left_png_unit_m"];
+  const auto& camera = truth["cameras"]["left"];
+  const Eigen::Vector3d camera_position(
+      camera["pose"]["position"][0], camera["pose"]["position"][1], camera["pose"]["position"][2]);
+  for (const auto& part : truth["parts"]) {
+    EXPECT_TRUE(part["inside"].get<bool>());
+    const int id = part["render_id"];
+    // Every part is seen, at a depth that fits its distance from the camera.
+    const cv::Mat mask = ids == id;
+    ASSERT_GT(cv::countNonZero(mask), 50) << "part " << id << " not in the image";
+    const Eigen::Vector3d position(part["pose"]["position"][0], part["pose"]["position"][1],
+                                   part["pose"]["position"][2]);
+    const double mean_depth_m = cv::mean(depth, mask)[0] * unit;
+    EXPECT_NEAR(mean_depth_m, (position - camera_position).norm(), 0.1) << "part " << id;
+  }
+  // Features: visible fractions are fractions, and fully visible ones project into the image.
+  int visible = 0;
+  for (const auto& f : truth["features"]["left"]) {
+    const double fraction = f["visible_fraction"];
+    EXPECT_GE(fraction, 0.0);
+    EXPECT_LE(fraction, 1.0);
+    if (fraction == 1.0) {
+      ++visible;
+      const double u = f["image_px"][0], v = f["image_px"][1];
+      // (Its centre is a hole: what the pixel there shows is not checked.)
+      EXPECT_GE(u, 0);
+      EXPECT_LT(u, 640);
+      EXPECT_GE(v, 0);
+      EXPECT_LT(v, 480);
+    }
+  }
+  EXPECT_GT(visible, 0);
+  const auto timing = nlohmann::json::parse(std::ifstream(dir.path() + "/timing.json"));
+  EXPECT_GT(timing["timing"]["render_pair_ms_median"].get<double>(), 0.0);
+}
+
+TEST(Cli, SimRenderOfAnUnknownPartSaysWhichFile) {
+  const testkit::TempDir dir;
+  const auto r = run_binpick("sim render --part no_such_part --out " + dir.path());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no_such_part.yaml"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -63,7 +63,7 @@ QosConfig load_qos_config(const std::string& path);
 void apply_environment(TransportSettings& transport);
 
 // Where qos.yaml is looked for when no path is given: $BINPICK_QOS_FILE, then
-// <exe>/../../../config/qos.yaml (a build tree), then /etc/binpick/qos.yaml.
+// config::default_config_path("qos.yaml").
 std::string default_qos_path();
 
 }  // namespace binpick::bus

@@ -52,6 +52,10 @@ class Value {
   // One of `choices`; returns its index.
   std::size_t as_choice(std::initializer_list<std::string_view> choices) const;
   std::vector<Value> as_list() const;
+  // A list of exactly `count` numbers, each in [min, max].
+  std::vector<double> as_numbers(std::size_t count,
+                                 double min = -std::numeric_limits<double>::max(),
+                                 double max = std::numeric_limits<double>::max()) const;
   // A map whose keys must all be in `allowed`.
   Map as_map(std::initializer_list<std::string_view> allowed) const;
 
@@ -96,5 +100,11 @@ class Map {
 Value load_file(const std::string& path);
 // Parses text as if it were the file `name` (tests, inline overrides).
 Value load_string(const std::string& text, const std::string& name);
+
+// Where a shipped config file (e.g. "cell.yaml", "parts/wheel_hub.yaml") is looked for:
+// $BINPICK_CONFIG_DIR/<relative>, then config/<relative> in the nearest folder above the
+// executable that has it (a build tree: build/<vendor>/bin/ -> <source>/config/), then
+// /etc/binpick/<relative>. Returns the first that exists, else the last.
+std::string default_config_path(const std::string& relative);
 
 }  // namespace binpick::config

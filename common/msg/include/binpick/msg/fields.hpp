@@ -28,13 +28,13 @@
   F(header) F(status) F(reason) F(grasp_id) F(vertical_approach) F(waypoints)
 #define BINPICK_FIELDS_RobotCommand(F) F(header) F(kind) F(waypoints)
 #define BINPICK_FIELDS_RobotCommandResult(F) F(header) F(status) F(reason) F(flange_pose)
-#define BINPICK_FIELDS_RobotState(F)                                                 \
-  F(cell_id)                                                                         \
-  F(instance)                                                                        \
-  F(header)                                                                          \
-  F(flange_pose)                                                                     \
-  F(moving) F(holding_part) F(gripper_opening) F(connected) F(fault) F(fault_reason) \
-      F(last_command_id)
+#define BINPICK_FIELDS_RobotState(F) \
+  F(cell_id)                         \
+  F(instance)                        \
+  F(header)                          \
+  F(flange_pose)                     \
+  F(moving)                          \
+  F(holding_part) F(gripper_opening) F(connected) F(fault) F(fault_reason) F(last_command_id)
 #define BINPICK_FIELDS_Heartbeat(F) \
   F(cell_id) F(instance) F(header) F(service) F(version) F(started_ns) F(count)
 #define BINPICK_FIELDS_ServiceStatus(F) F(cell_id) F(instance) F(header) F(state) F(detail)
@@ -58,10 +58,11 @@
   X(Point2) X(Header) X(CandidateHint) X(Image) X(Candidate) X(FeatureObservation) X(Waypoint)
 
 // Topic types of the binpick module: X(name).
-#define BINPICK_TOPIC_TYPES(X)                                                                   \
-  X(CaptureRequest)                                                                              \
-  X(StereoFrame)                                                                                 \
-  X(Candidates)                                                                                  \
-  X(PoseEstimate)                                                                                \
-  X(GraspPlan) X(RobotCommand) X(RobotCommandResult) X(RobotState) X(Heartbeat) X(ServiceStatus) \
-      X(CycleEvent) X(PickRecord)
+#define BINPICK_TOPIC_TYPES(X)                                                                    \
+  X(CaptureRequest)                                                                               \
+  X(StereoFrame)                                                                                  \
+  X(Candidates)                                                                                   \
+  X(PoseEstimate)                                                                                 \
+  X(GraspPlan)                                                                                    \
+  X(RobotCommand) X(RobotCommandResult) X(RobotState) X(Heartbeat) X(ServiceStatus) X(CycleEvent) \
+      X(PickRecord)

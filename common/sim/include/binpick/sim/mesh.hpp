@@ -23,6 +23,9 @@ struct WatertightCheck {
 // orientation outward (positive volume), no degenerate triangles, no unshared duplicates.
 WatertightCheck check_watertight(const Mesh& mesh);
 
+// A closed box: 8 vertices, 12 outward triangles, centred at the origin.
+Mesh box_mesh(const Eigen::Vector3d& half_extents);
+
 // Signed volume by the divergence theorem (positive for an outward-oriented closed mesh).
 double volume(const Mesh& mesh);
 // Centre of mass of the solid of uniform density the closed mesh bounds.

@@ -92,6 +92,9 @@ class PileWorld {
 
 Pile make_pile(const PartModel& part, const Bin& bin = {}, const PileOptions& options = {});
 
+// The bin's floor and four walls as boxes in the bin frame (physics and rendering).
+std::vector<Box> bin_boxes(const Bin& bin);
+
 // Whether every corner of the part's collision boxes, at `pose` in the base frame, lies within
 // the bin's inner walls and at most `tolerance` below its floor.
 bool inside_bin(const std::vector<Box>& boxes, const Eigen::Isometry3d& pose, const Bin& bin,
