@@ -4,6 +4,7 @@
 #include <GL/glcorearb.h>
 #include <GL/osmesa.h>
 
+#include <algorithm>
 #include <cmath>
 #include <mutex>
 #include <opencv2/calib3d.hpp>
@@ -21,6 +22,9 @@ constexpr double far_m = 20.0;
 // Undistorted render margin: barrel distortion pulls the image corners in, so the pinhole
 // image must see further than the distorted one or its corners come out black.
 constexpr double margin_fraction = 0.15;
+// Samples of the multisampled passes. Their positions must be the standard 4x pattern
+// ({1, 3, 5, 7} / 8 in x and in y), which the pass shifts assume: checked at start-up.
+constexpr int msaa_samples = 4;
 
 constexpr const char* vertex_shader = R"(#version 330 core
 layout(location = 0) in vec3 position;   // camera frame
@@ -154,8 +158,9 @@ void check_arguments(const geometry::CameraModel& c, const std::vector<MeshInsta
                                 std::to_string(c.width) + "x" + std::to_string(c.height));
   }
   if (!(c.fx > 0) || !(c.fy > 0)) throw std::invalid_argument("render: camera fx, fy must be > 0");
-  if (o.supersampling < 1 || o.supersampling > 8) {
-    throw std::invalid_argument("render: options.supersampling must be in 1..8, got " +
+  if (o.supersampling != 1 &&
+      (o.supersampling < 2 || o.supersampling > 8 || o.supersampling % 2 != 0)) {
+    throw std::invalid_argument("render: options.supersampling must be 1, 2, 4, 6 or 8, got " +
                                 std::to_string(o.supersampling));
   }
   for (std::size_t i = 0; i < meshes.size(); ++i) {
@@ -193,6 +198,8 @@ struct Renderer::Impl {
   GLuint program = 0, vao = 0, vbo = 0, fbo = 0;
   GLuint targets[3] = {0, 0, 0};
   GLuint depth_buffer = 0;
+  // 4x multisampled radiance and depth: each pass gives four samples a pixel.
+  GLuint msaa_fbo = 0, msaa_radiance = 0, msaa_depth = 0;
   int fbo_w = 0, fbo_h = 0;
   std::vector<Vertex> vertices;
 
@@ -268,6 +275,9 @@ struct Renderer::Impl {
       glDeleteFramebuffers(1, &fbo);
       glDeleteTextures(3, targets);
       glDeleteRenderbuffers(1, &depth_buffer);
+      glDeleteFramebuffers(1, &msaa_fbo);
+      glDeleteRenderbuffers(1, &msaa_radiance);
+      glDeleteRenderbuffers(1, &msaa_depth);
     }
     glGenFramebuffers(1, &fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
@@ -292,6 +302,36 @@ struct Renderer::Impl {
     glDrawBuffers(3, buffers);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       throw std::runtime_error("renderer: framebuffer incomplete (is libGL linked before OSMesa?)");
+    }
+    glGenFramebuffers(1, &msaa_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbo);
+    glGenRenderbuffers(1, &msaa_radiance);
+    glBindRenderbuffer(GL_RENDERBUFFER, msaa_radiance);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa_samples, GL_R32F, w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, msaa_radiance);
+    glGenRenderbuffers(1, &msaa_depth);
+    glBindRenderbuffer(GL_RENDERBUFFER, msaa_depth);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa_samples, GL_DEPTH_COMPONENT32F, w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, msaa_depth);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      throw std::runtime_error("renderer: no 4x multisampled float framebuffer");
+    }
+    std::array<float, 2 * msaa_samples> positions{};
+    for (int i = 0; i < msaa_samples; ++i) {
+      glGetMultisamplefv(GL_SAMPLE_POSITION, static_cast<GLuint>(i), &positions[2 * i]);
+    }
+    std::array<float, msaa_samples> xs{}, ys{};
+    for (int i = 0; i < msaa_samples; ++i) {
+      xs[i] = positions[2 * i];
+      ys[i] = positions[2 * i + 1];
+    }
+    std::sort(xs.begin(), xs.end());
+    std::sort(ys.begin(), ys.end());
+    for (int i = 0; i < msaa_samples; ++i) {
+      const float expected = (2 * i + 1) / 8.0f;
+      if (std::abs(xs[i] - expected) > 1e-4f || std::abs(ys[i] - expected) > 1e-4f) {
+        throw std::runtime_error("renderer: the GL's 4x sample pattern is not the standard one");
+      }
     }
     fbo_w = w;
     fbo_h = h;
@@ -329,51 +369,38 @@ struct Renderer::Impl {
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
   }
 
-  void clear_targets() {
-    // Clears obey the colour masks, which the last frame's final pass left off for radiance.
-    glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
-    const float zero[4] = {0, 0, 0, 0};
-    glClearBufferfv(GL_COLOR, 0, zero);
-  }
-
-  // Radiance passes add into attachment 0 and leave depth and ids alone; the final pass
-  // writes depth and ids only, on cleared targets.
-  void accumulate_radiance(bool on) {
-    const GLboolean radiance = on ? GL_TRUE : GL_FALSE;
-    const GLboolean truth = on ? GL_FALSE : GL_TRUE;
-    glColorMaski(0, radiance, radiance, radiance, radiance);
-    glColorMaski(1, truth, truth, truth, truth);
-    glColorMaski(2, truth, truth, truth, truth);
-    if (on) {
-      glEnablei(GL_BLEND, 0);
-      glBlendFunc(GL_ONE, GL_ONE);
-    } else {
-      glDisablei(GL_BLEND, 0);
-      const float zero[4] = {0, 0, 0, 0};
-      const GLuint zero_id[4] = {0, 0, 0, 0};
-      glClearBufferfv(GL_COLOR, 1, zero);
-      glClearBufferuiv(GL_COLOR, 2, zero_id);
-    }
-  }
-
   void draw(const Eigen::Matrix4f& projection) {
-    glClear(GL_DEPTH_BUFFER_BIT);
     glUniformMatrix4fv(glGetUniformLocation(program, "projection"), 1, GL_FALSE, projection.data());
     glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
   }
 
-  // One radiance sample: a depth-only pass, then shading of exactly the nearest surface.
-  // Blending adds every fragment that passes the depth test when it is drawn, so without
-  // the pre-pass a far surface drawn first would shine through a near one.
-  void draw_radiance_sample(const Eigen::Matrix4f& projection) {
-    glColorMaski(0, GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+  // One multisampled pass, resolved (averaged) into the single-sample radiance target.
+  void draw_radiance_pass(const Eigen::Matrix4f& projection, int w, int h) {
+    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbo);
+    const float zero[4] = {0, 0, 0, 0};
+    glClearBufferfv(GL_COLOR, 0, zero);
+    glClear(GL_DEPTH_BUFFER_BIT);
     draw(projection);
-    glColorMaski(0, GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
-    glDepthFunc(GL_EQUAL);
-    glDepthMask(GL_FALSE);
-    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
-    glDepthMask(GL_TRUE);
-    glDepthFunc(GL_LESS);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, msaa_fbo);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo);
+    const GLenum radiance_only[1] = {GL_COLOR_ATTACHMENT0};
+    glDrawBuffers(1, radiance_only);
+    glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+  }
+
+  // The single-sample pass whose depth and ids are the truth at each pixel centre.
+  void draw_truth_pass(const Eigen::Matrix4f& projection) {
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    const GLenum all[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+    glDrawBuffers(3, all);
+    const float zero[4] = {0, 0, 0, 0};
+    const GLuint zero_id[4] = {0, 0, 0, 0};
+    glClearBufferfv(GL_COLOR, 0, zero);
+    glClearBufferfv(GL_COLOR, 1, zero);
+    glClearBufferuiv(GL_COLOR, 2, zero_id);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    draw(projection);
   }
 
   void read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out) {
@@ -438,27 +465,30 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
   gl.ensure_framebuffer(w, h);
   gl.prepare_draw(w, h, options);
 
-  // One pass a sample, added up in the radiance target: pass i is shifted by the i-th
-  // N-rooks offset within the pixel (shifting the scene by -o samples at centre + o).
-  const int samples = k * k;
-  gl.clear_targets();
-  gl.accumulate_radiance(true);
-  for (int i = 0; i < samples; ++i) {
-    const double ox = (i + 0.5) / samples - 0.5;
-    const double oy = (((i * (k + 1)) % samples) + 0.5) / samples - 0.5;  // a permutation
-    gl.draw_radiance_sample(projection_from_k(camera.fx, camera.fy, cx - ox, cy - oy, w, h));
+  // k x k samples a pixel as passes of 4x MSAA, pass j shifted so that the 4 k^2 / 4
+  // samples form an N-rooks pattern: every sample on its own row and column of a k^2 grid.
+  // (Shifting the scene by -o moves the samples by +o.)
+  cv::Mat radiance = cv::Mat::zeros(h, w, CV_32F);
+  cv::Mat pass(h, w, CV_32F);
+  const int passes = k == 1 ? 0 : k * k / msaa_samples;
+  for (int j = 0; j < passes; ++j) {
+    const int jy = passes - 1 - j;  // any permutation keeps the pattern N-rooks
+    const double shift_x = (j - (passes - 1) / 2.0) / (msaa_samples * passes);
+    const double shift_y = (jy - (passes - 1) / 2.0) / (msaa_samples * passes);
+    gl.draw_radiance_pass(projection_from_k(camera.fx, camera.fy, cx - shift_x, cy - shift_y, w, h),
+                          w, h);
+    gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, pass);
+    radiance += pass;
   }
-  // Depth and ids from an unshifted pass: the surface seen through each pixel centre.
-  gl.accumulate_radiance(false);
-  gl.draw(projection_from_k(camera.fx, camera.fy, cx, cy, w, h));
-  cv::Mat radiance(h, w, CV_32F), depth(h, w, CV_32F), ids(h, w, CV_16U);
-  gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, radiance);
+  gl.draw_truth_pass(projection_from_k(camera.fx, camera.fy, cx, cy, w, h));
+  cv::Mat depth(h, w, CV_32F), ids(h, w, CV_16U);
+  if (passes == 0) gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, radiance);
   gl.read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth);
   gl.read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_SHORT, ids);
   if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
     throw std::runtime_error("renderer: GL error " + std::to_string(e));
   }
-  radiance *= 1.0 / samples;
+  if (passes > 0) radiance *= 1.0 / passes;
 
   RenderedView view;
   cv::Mat radiance_px;

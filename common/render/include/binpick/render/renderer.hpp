@@ -18,8 +18,9 @@
 namespace binpick::render {
 
 struct RenderOptions {
-  // k x k samples a pixel, placed as N-rooks (every sample on its own row and column of a
-  // k^2 grid): a regular k x k grid would quantise straight edges to 1/k pixel.
+  // k x k samples a pixel (k = 1, 2, 4, 6 or 8), placed as N-rooks (every sample on its own
+  // row and column of a k^2 grid): a regular k x k grid would quantise straight edges to
+  // 1/k pixel. Rendered as k^2 / 4 passes of 4x multisampling.
   int supersampling = 4;
   double exposure = 1.0;     // grey = exposure * radiance, radiance 1 for white at 0.5 m
   double ambient = 0.08;     // fraction of the light that reaches every surface
@@ -66,7 +67,7 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   // `camera_pose`: camera frame in world. Throws std::invalid_argument naming the bad
-  // argument (empty mesh, non-positive size or focal length, supersampling outside 1..8).
+  // argument (empty mesh, non-positive size or focal length, supersampling not 1, 2, 4, 6 or 8).
   RenderedView render(const geometry::CameraModel& camera, const Eigen::Isometry3d& camera_pose,
                       const std::vector<MeshInstance>& meshes,
                       const std::vector<Chessboard>& boards, const RenderOptions& options);
