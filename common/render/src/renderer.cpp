@@ -127,8 +127,11 @@ void append_quad(std::vector<Vertex>& out, const Eigen::Isometry3d& to_camera, d
   const Eigen::Vector3d p10 = to_camera * Eigen::Vector3d(x1, y0, 0);
   const Eigen::Vector3d p01 = to_camera * Eigen::Vector3d(x0, y1, 0);
   const Eigen::Vector3d p11 = to_camera * Eigen::Vector3d(x1, y1, 0);
+  // Both windings: a board is a sheet, seen from either side.
   append_triangle(out, p00, p10, p11, albedo, id);
   append_triangle(out, p00, p11, p01, albedo, id);
+  append_triangle(out, p00, p11, p10, albedo, id);
+  append_triangle(out, p00, p01, p11, albedo, id);
 }
 
 // Squares from -1 to the inner count (a board has one square more than inner corners a
@@ -361,7 +364,12 @@ struct Renderer::Impl {
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glViewport(0, 0, w, h);
     glEnable(GL_DEPTH_TEST);
-    glDisable(GL_CULL_FACE);  // the image is mirrored in y; shading handles both sides
+    // Closed meshes never show a back face; culling them halves the triangles rasterised.
+    // The image is mirrored in y (rows come out top first), so outward (counter-clockwise)
+    // faces arrive clockwise.
+    glEnable(GL_CULL_FACE);
+    glCullFace(GL_BACK);
+    glFrontFace(GL_CW);
     glUseProgram(program);
     glUniform1f(glGetUniformLocation(program, "ambient"), static_cast<float>(options.ambient));
     glUniform1f(glGetUniformLocation(program, "specular"), static_cast<float>(options.specular));

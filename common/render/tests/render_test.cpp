@@ -100,7 +100,7 @@ TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {
   render::Renderer renderer;
   sim::Mesh square;  // 10 cm square facing the camera, 0.4 m away
   square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 1, 2}, {0, 2, 3}};
+  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
   render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 7};
   render::MeshInstance far{&square, Eigen::Isometry3d(Eigen::Translation3d(0.06, 0, 0.6)), 9};
   const auto camera = reference_camera(0.0);
@@ -123,12 +123,13 @@ TEST(Render, NearSurfacesHideFarOnesInTheImageToo) {
   render::Renderer renderer;
   sim::Mesh square;
   square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 1, 2}, {0, 2, 3}};
+  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
   const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 1};
   const render::MeshInstance far{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.45)), 2};
   const auto camera = reference_camera(0.0);
   const auto alone =
       renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, render::RenderOptions{});
+  ASSERT_GT(alone.grey.at<std::uint8_t>(238, 322), 20) << "the square is seen";
   // Drawn far first and near first: the image must be the near square's alone.
   for (const auto& order : {std::vector{far, near}, std::vector{near, far}}) {
     const auto both =
@@ -141,7 +142,7 @@ TEST(Render, EachFrameStartsFromNothing) {
   render::Renderer renderer;
   sim::Mesh square;
   square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 1, 2}, {0, 2, 3}};
+  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
   const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 3};
   const auto camera = reference_camera(0.0);
   const auto first =
@@ -153,6 +154,18 @@ TEST(Render, EachFrameStartsFromNothing) {
       renderer.render(camera, Eigen::Isometry3d::Identity(), {}, {}, render::RenderOptions{});
   EXPECT_EQ(cv::countNonZero(empty.grey), 0);
   EXPECT_EQ(cv::countNonZero(empty.ids), 0);
+}
+
+TEST(Render, BackFacesOfClosedMeshesAreNotDrawn) {
+  render::Renderer renderer;
+  sim::Mesh away;  // a square facing away from the camera: the back of some solid
+  away.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
+  away.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const auto view =
+      renderer.render(reference_camera(0.0), Eigen::Isometry3d::Identity(),
+                      {{&away, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 4}}, {},
+                      render::RenderOptions{});
+  EXPECT_EQ(cv::countNonZero(view.ids), 0);
 }
 
 TEST(Render, RejectsBadArgumentsByName) {
