@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <unordered_map>
 
 #include "binpick/process/memory.hpp"
 
@@ -19,40 +21,33 @@ namespace {
 
 constexpr double near_m = 0.02;
 constexpr double far_m = 20.0;
-// Undistorted render margin: barrel distortion pulls the image corners in, so the pinhole
-// image must see further than the distorted one or its corners come out black.
-constexpr double margin_fraction = 0.15;
+// Undistorted render margins are rounded up to this many pixels, so that the two cameras of
+// a rig (slightly different distortion) share one framebuffer size instead of reallocating.
+constexpr int margin_step_px = 8;
 // Samples of the multisampled passes. Their positions must be the standard 4x pattern
 // ({1, 3, 5, 7} / 8 in x and in y), which the pass shifts assume: checked at start-up.
 constexpr int msaa_samples = 4;
 
 constexpr const char* vertex_shader = R"(#version 330 core
-layout(location = 0) in vec3 position;   // camera frame
-layout(location = 1) in vec3 normal;     // camera frame
-layout(location = 2) in float albedo;
-layout(location = 3) in float id;
+layout(location = 0) in vec3 position;  // mesh frame
+uniform mat4 model_view;                // mesh frame to camera frame
 uniform mat4 projection;
-invariant gl_Position;  // the depth pre-pass and the shading pass must agree bit for bit
-out vec3 v_position;
-out vec3 v_normal;
-out float v_albedo;
-flat out uint v_id;
+out vec3 v_position;  // camera frame
 void main() {
-  v_position = position;
-  v_normal = normal;
-  v_albedo = albedo;
-  v_id = uint(id + 0.5);
-  gl_Position = projection * vec4(position, 1.0);
+  vec4 p = model_view * vec4(position, 1.0);
+  v_position = p.xyz;
+  gl_Position = projection * p;
 }
 )";
 
 // Light at the camera centre (ring light on the lens); radiance 1 for a white surface
-// facing it at 0.5 m, falling off as 1/r^2.
+// facing it at 0.5 m, falling off as 1/r^2. Faces are flat: the normal comes from the
+// screen-space derivatives of the camera-frame position, which lie in the triangle's plane,
+// so meshes need no per-vertex normals and can share vertices.
 constexpr const char* fragment_shader = R"(#version 330 core
 in vec3 v_position;
-in vec3 v_normal;
-in float v_albedo;
-flat in uint v_id;
+uniform float albedo;
+uniform uint instance_id;
 uniform float ambient;
 uniform float specular;
 uniform float shininess;
@@ -63,23 +58,31 @@ void main() {
   vec3 to_light = -v_position;
   float r2 = dot(to_light, to_light);
   vec3 l = to_light / sqrt(r2);
-  vec3 n = normalize(v_normal);
+  vec3 n = normalize(cross(dFdx(v_position), dFdy(v_position)));
   if (dot(n, l) < 0.0) n = -n;  // back faces of thin or open geometry
   float diffuse = max(dot(n, l), 0.0);
   float highlight = pow(max(dot(n, l), 0.0), shininess);  // half vector = l: light at the eye
   float falloff = 0.25 / r2;
-  radiance = (v_albedo * (ambient + (1.0 - ambient) * diffuse) + specular * highlight) * falloff;
+  radiance = (albedo * (ambient + (1.0 - ambient) * diffuse) + specular * highlight) * falloff;
   depth = v_position.z;
-  id = v_id;
+  id = instance_id;
 }
 )";
 
-struct Vertex {
-  float position[3];
-  float normal[3];
-  float albedo;
-  float id;
-};
+// Frames unused before a cached mesh's GPU buffers are freed (bounds the cache when scenes
+// bring new meshes; long enough that a stereo pair or a calibration sweep keeps them).
+constexpr std::uint64_t mesh_cache_frames = 64;
+
+// Content fingerprint of a mesh: catches a mesh changed in place, or freed and replaced by
+// another at the same address, between frames. Cheap next to the rendering (a hub is ~35 KB).
+std::size_t mesh_hash(const sim::Mesh& m) {
+  const std::hash<std::string_view> hash;
+  const std::size_t hv = hash({reinterpret_cast<const char*>(m.vertices.data()),
+                               m.vertices.size() * sizeof(Eigen::Vector3d)});
+  const std::size_t ht = hash({reinterpret_cast<const char*>(m.triangles.data()),
+                               m.triangles.size() * sizeof(Eigen::Vector3i)});
+  return hv ^ (ht + 0x9e3779b97f4a7c15ULL + (hv << 6) + (hv >> 2));
+}
 
 GLuint compile(GLenum kind, const char* source) {
   const GLuint shader = glCreateShader(kind);
@@ -109,49 +112,61 @@ Eigen::Matrix4f projection_from_k(double fx, double fy, double cx, double cy, in
   return p;
 }
 
-void append_triangle(std::vector<Vertex>& out, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                     const Eigen::Vector3d& c, float albedo, float id) {
-  const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+// Board triangles are few and change with every pose: they are built in the camera frame in
+// double precision and drawn with an identity model-view, in one draw per colour.
+struct BoardDraw {
+  GLint first = 0;
+  GLsizei count = 0;
+  float albedo = 0;
+  std::uint16_t id = 0;
+};
+
+void append_triangle(std::vector<float>& out, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                     const Eigen::Vector3d& c) {
   for (const auto* p : {&a, &b, &c}) {
-    out.push_back(
-        {{static_cast<float>(p->x()), static_cast<float>(p->y()), static_cast<float>(p->z())},
-         {static_cast<float>(n.x()), static_cast<float>(n.y()), static_cast<float>(n.z())},
-         albedo,
-         id});
+    for (int i = 0; i < 3; ++i) out.push_back(static_cast<float>((*p)[i]));
   }
 }
 
-void append_quad(std::vector<Vertex>& out, const Eigen::Isometry3d& to_camera, double x0, double y0,
-                 double x1, double y1, float albedo, float id) {
+void append_quad(std::vector<float>& out, const Eigen::Isometry3d& to_camera, double x0, double y0,
+                 double x1, double y1) {
   const Eigen::Vector3d p00 = to_camera * Eigen::Vector3d(x0, y0, 0);
   const Eigen::Vector3d p10 = to_camera * Eigen::Vector3d(x1, y0, 0);
   const Eigen::Vector3d p01 = to_camera * Eigen::Vector3d(x0, y1, 0);
   const Eigen::Vector3d p11 = to_camera * Eigen::Vector3d(x1, y1, 0);
   // Both windings: a board is a sheet, seen from either side.
-  append_triangle(out, p00, p10, p11, albedo, id);
-  append_triangle(out, p00, p11, p01, albedo, id);
-  append_triangle(out, p00, p11, p10, albedo, id);
-  append_triangle(out, p00, p01, p11, albedo, id);
+  append_triangle(out, p00, p10, p11);
+  append_triangle(out, p00, p11, p01);
+  append_triangle(out, p00, p11, p10);
+  append_triangle(out, p00, p01, p11);
 }
 
 // Squares from -1 to the inner count (a board has one square more than inner corners a
 // row), and a white frame one square wide: detectors need a light quiet zone around it.
-void append_chessboard(std::vector<Vertex>& out, const Eigen::Isometry3d& to_camera,
-                       const Chessboard& b) {
+void append_chessboard(std::vector<float>& out, std::vector<BoardDraw>& draws,
+                       const Eigen::Isometry3d& to_camera, const Chessboard& b) {
+  constexpr float dark = 0.05f, light = 0.9f;
   const double s = b.square_m;
-  const auto id = static_cast<float>(b.id);
-  for (int r = -1; r < b.inner_rows; ++r) {
-    for (int c = -1; c < b.inner_cols; ++c) {
-      const float albedo = ((r + c) % 2 == 0) ? 0.05f : 0.9f;
-      append_quad(out, to_camera, c * s, r * s, (c + 1) * s, (r + 1) * s, albedo, id);
+  for (const int colour : {0, 1}) {
+    const auto first = static_cast<GLint>(out.size() / 3);
+    for (int r = -1; r < b.inner_rows; ++r) {
+      for (int c = -1; c < b.inner_cols; ++c) {
+        if (((r + c) % 2 != 0) == (colour == 1)) {
+          append_quad(out, to_camera, c * s, r * s, (c + 1) * s, (r + 1) * s);
+        }
+      }
     }
+    if (colour == 1) {
+      const double x0 = -2 * s, x1 = -s, x2 = b.inner_cols * s, x3 = (b.inner_cols + 1) * s;
+      const double y0 = -2 * s, y1 = -s, y2 = b.inner_rows * s, y3 = (b.inner_rows + 1) * s;
+      append_quad(out, to_camera, x0, y0, x3, y1);
+      append_quad(out, to_camera, x0, y2, x3, y3);
+      append_quad(out, to_camera, x0, y1, x1, y2);
+      append_quad(out, to_camera, x2, y1, x3, y2);
+    }
+    draws.push_back(
+        {first, static_cast<GLsizei>(out.size() / 3) - first, colour == 0 ? dark : light, b.id});
   }
-  const double x0 = -2 * s, x1 = -s, x2 = b.inner_cols * s, x3 = (b.inner_cols + 1) * s;
-  const double y0 = -2 * s, y1 = -s, y2 = b.inner_rows * s, y3 = (b.inner_rows + 1) * s;
-  append_quad(out, to_camera, x0, y0, x3, y1, 0.9f, id);
-  append_quad(out, to_camera, x0, y2, x3, y3, 0.9f, id);
-  append_quad(out, to_camera, x0, y1, x1, y2, 0.9f, id);
-  append_quad(out, to_camera, x2, y1, x3, y2, 0.9f, id);
 }
 
 void check_arguments(const geometry::CameraModel& c, const std::vector<MeshInstance>& meshes,
@@ -198,17 +213,45 @@ std::vector<Eigen::Vector3d> chessboard_corners(const Chessboard& board) {
 struct Renderer::Impl {
   OSMesaContext context = nullptr;
   std::vector<unsigned char> default_buffer = std::vector<unsigned char>(std::size_t{16 * 16 * 4});
-  GLuint program = 0, vao = 0, vbo = 0, fbo = 0;
+  GLuint program = 0, fbo = 0;
+  GLint loc_model_view = -1, loc_projection = -1, loc_albedo = -1, loc_id = -1;
+  GLint loc_ambient = -1, loc_specular = -1, loc_shininess = -1;
   GLuint targets[3] = {0, 0, 0};
   GLuint depth_buffer = 0;
   // 4x multisampled radiance and depth: each pass gives four samples a pixel.
   GLuint msaa_fbo = 0, msaa_radiance = 0, msaa_depth = 0;
   int fbo_w = 0, fbo_h = 0;
-  std::vector<Vertex> vertices;
 
-  // The pinhole-to-distorted warp of the last camera, rebuilt when the camera changes.
-  geometry::CameraModel map_camera;
-  cv::Mat map_x, map_y;
+  // GPU copies of the meshes drawn recently, vertices shared through an index buffer, in the
+  // mesh frame: uploaded once, not every frame.
+  struct MeshBuffers {
+    GLuint vao = 0, vbo = 0, ebo = 0;
+    GLsizei index_count = 0;
+    std::size_t hash = 0;
+    std::uint64_t last_used = 0;
+  };
+  std::unordered_map<const sim::Mesh*, MeshBuffers> mesh_cache;
+  std::uint64_t frame = 0;
+  struct Draw {
+    const MeshBuffers* buffers;
+    Eigen::Matrix4f model_view;
+    float albedo;
+    std::uint16_t id;
+  };
+  std::vector<Draw> draws;
+
+  GLuint board_vao = 0, board_vbo = 0;
+  std::vector<float> board_vertices;
+  std::vector<BoardDraw> board_draws;
+
+  // The pinhole-to-distorted warps of the last few cameras: a stereo pair alternates two, and
+  // building one (undistortPoints over every pixel) costs more than rendering the frame.
+  struct DistortionMap {
+    geometry::CameraModel camera;
+    cv::Mat x, y;
+    int margin_x = 0, margin_y = 0;
+  };
+  std::vector<DistortionMap> maps;  // most recently used last
 
   Impl() {
     // llvmpipe's large buffers are freed and re-mapped every frame unless glibc keeps them.
@@ -238,19 +281,19 @@ struct Renderer::Impl {
     GLint ok = 0;
     glGetProgramiv(program, GL_LINK_STATUS, &ok);
     if (!ok) throw std::runtime_error("renderer: shader program does not link");
-    glGenVertexArrays(1, &vao);
-    glGenBuffers(1, &vbo);
-    glBindVertexArray(vao);
-    glBindBuffer(GL_ARRAY_BUFFER, vbo);
-    const auto stride = static_cast<GLsizei>(sizeof(Vertex));
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, nullptr);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<void*>(offsetof(Vertex, normal)));
-    glVertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<void*>(offsetof(Vertex, albedo)));
-    glVertexAttribPointer(3, 1, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<void*>(offsetof(Vertex, id)));
-    for (GLuint i = 0; i < 4; ++i) glEnableVertexAttribArray(i);
+    loc_model_view = glGetUniformLocation(program, "model_view");
+    loc_projection = glGetUniformLocation(program, "projection");
+    loc_albedo = glGetUniformLocation(program, "albedo");
+    loc_id = glGetUniformLocation(program, "instance_id");
+    loc_ambient = glGetUniformLocation(program, "ambient");
+    loc_specular = glGetUniformLocation(program, "specular");
+    loc_shininess = glGetUniformLocation(program, "shininess");
+    glGenVertexArrays(1, &board_vao);
+    glGenBuffers(1, &board_vbo);
+    glBindVertexArray(board_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, board_vbo);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+    glEnableVertexAttribArray(0);
   }
 
   ~Impl() {
@@ -259,8 +302,12 @@ struct Renderer::Impl {
     glDeleteFramebuffers(1, &fbo);
     glDeleteTextures(3, targets);
     glDeleteRenderbuffers(1, &depth_buffer);
-    glDeleteBuffers(1, &vbo);
-    glDeleteVertexArrays(1, &vao);
+    glDeleteFramebuffers(1, &msaa_fbo);
+    glDeleteRenderbuffers(1, &msaa_radiance);
+    glDeleteRenderbuffers(1, &msaa_depth);
+    for (auto& [mesh, b] : mesh_cache) free_buffers(b);
+    glDeleteBuffers(1, &board_vbo);
+    glDeleteVertexArrays(1, &board_vao);
     glDeleteProgram(program);
     OSMesaDestroyContext(context);
   }
@@ -340,24 +387,89 @@ struct Renderer::Impl {
     fbo_h = h;
   }
 
-  // Geometry in the camera frame, in double precision until the last step.
-  void fill_vertices(const Eigen::Isometry3d& world_to_camera,
-                     const std::vector<MeshInstance>& meshes,
-                     const std::vector<Chessboard>& boards) {
-    vertices.clear();
-    for (const auto& m : meshes) {
-      const Eigen::Isometry3d to_camera = world_to_camera * m.pose;
-      for (const auto& t : m.mesh->triangles) {
-        append_triangle(vertices, to_camera * m.mesh->vertices[t.x()],
-                        to_camera * m.mesh->vertices[t.y()], to_camera * m.mesh->vertices[t.z()],
-                        static_cast<float>(m.albedo), m.id);
+  static void free_buffers(MeshBuffers& b) {
+    glDeleteBuffers(1, &b.vbo);
+    glDeleteBuffers(1, &b.ebo);
+    glDeleteVertexArrays(1, &b.vao);
+  }
+
+  // The cached buffers of `mesh`, uploaded if new or changed since.
+  const MeshBuffers* mesh_buffers(const sim::Mesh& mesh, std::size_t index) {
+    const std::size_t hash = mesh_hash(mesh);
+    if (const auto it = mesh_cache.find(&mesh); it != mesh_cache.end() && it->second.hash == hash) {
+      it->second.last_used = frame;
+      return &it->second;
+    }
+    std::vector<GLuint> indices;
+    indices.reserve(3 * mesh.triangles.size());
+    for (const auto& t : mesh.triangles) {
+      for (int i = 0; i < 3; ++i) {
+        if (t[i] < 0 || static_cast<std::size_t>(t[i]) >= mesh.vertices.size()) {
+          throw std::invalid_argument("render: meshes[" + std::to_string(index) +
+                                      "] has a vertex index out of range");
+        }
+        indices.push_back(static_cast<GLuint>(t[i]));
       }
     }
-    for (const auto& b : boards) append_chessboard(vertices, world_to_camera * b.pose, b);
-    glBindVertexArray(vao);
-    glBindBuffer(GL_ARRAY_BUFFER, vbo);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)),
-                 vertices.data(), GL_STREAM_DRAW);
+    std::vector<float> positions;
+    positions.reserve(3 * mesh.vertices.size());
+    for (const auto& v : mesh.vertices) {
+      for (int i = 0; i < 3; ++i) positions.push_back(static_cast<float>(v[i]));
+    }
+    MeshBuffers& b = mesh_cache[&mesh];
+    b.last_used = frame;
+    if (b.vao == 0) {
+      glGenVertexArrays(1, &b.vao);
+      glGenBuffers(1, &b.vbo);
+      glGenBuffers(1, &b.ebo);
+    }
+    glBindVertexArray(b.vao);
+    glBindBuffer(GL_ARRAY_BUFFER, b.vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(positions.size() * sizeof(float)),
+                 positions.data(), GL_STATIC_DRAW);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+    glEnableVertexAttribArray(0);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, b.ebo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(GLuint)),
+                 indices.data(), GL_STATIC_DRAW);
+    b.index_count = static_cast<GLsizei>(indices.size());
+    b.hash = hash;
+    return &b;
+  }
+
+  // Model-view matrices composed in double precision, rounded to float only at the end.
+  void prepare_geometry(const Eigen::Isometry3d& world_to_camera,
+                        const std::vector<MeshInstance>& meshes,
+                        const std::vector<Chessboard>& boards) {
+    ++frame;
+    draws.clear();
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+      const auto& m = meshes[i];
+      draws.push_back({mesh_buffers(*m.mesh, i), (world_to_camera * m.pose).matrix().cast<float>(),
+                       static_cast<float>(m.albedo), m.id});
+    }
+    // Nearest first: llvmpipe tests depth before shading, so surfaces hidden behind ones
+    // already drawn (the bin floor under the parts) cost no shading.
+    std::stable_sort(draws.begin(), draws.end(), [](const Draw& a, const Draw& b) {
+      return a.model_view(2, 3) < b.model_view(2, 3);
+    });
+    for (auto it = mesh_cache.begin(); it != mesh_cache.end();) {
+      if (frame - it->second.last_used > mesh_cache_frames) {
+        free_buffers(it->second);
+        it = mesh_cache.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    board_vertices.clear();
+    board_draws.clear();
+    for (const auto& b : boards) {
+      append_chessboard(board_vertices, board_draws, world_to_camera * b.pose, b);
+    }
+    glBindVertexArray(board_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, board_vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(board_vertices.size() * sizeof(float)),
+                 board_vertices.data(), GL_STREAM_DRAW);
   }
 
   void prepare_draw(int w, int h, const RenderOptions& options) {
@@ -371,15 +483,30 @@ struct Renderer::Impl {
     glCullFace(GL_BACK);
     glFrontFace(GL_CW);
     glUseProgram(program);
-    glUniform1f(glGetUniformLocation(program, "ambient"), static_cast<float>(options.ambient));
-    glUniform1f(glGetUniformLocation(program, "specular"), static_cast<float>(options.specular));
-    glUniform1f(glGetUniformLocation(program, "shininess"), static_cast<float>(options.shininess));
+    glUniform1f(loc_ambient, static_cast<float>(options.ambient));
+    glUniform1f(loc_specular, static_cast<float>(options.specular));
+    glUniform1f(loc_shininess, static_cast<float>(options.shininess));
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
   }
 
   void draw(const Eigen::Matrix4f& projection) {
-    glUniformMatrix4fv(glGetUniformLocation(program, "projection"), 1, GL_FALSE, projection.data());
-    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size()));
+    glUniformMatrix4fv(loc_projection, 1, GL_FALSE, projection.data());
+    for (const auto& d : draws) {
+      glUniformMatrix4fv(loc_model_view, 1, GL_FALSE, d.model_view.data());
+      glUniform1f(loc_albedo, d.albedo);
+      glUniform1ui(loc_id, d.id);
+      glBindVertexArray(d.buffers->vao);
+      glDrawElements(GL_TRIANGLES, d.buffers->index_count, GL_UNSIGNED_INT, nullptr);
+    }
+    if (board_draws.empty()) return;
+    const Eigen::Matrix4f identity = Eigen::Matrix4f::Identity();
+    glUniformMatrix4fv(loc_model_view, 1, GL_FALSE, identity.data());
+    glBindVertexArray(board_vao);
+    for (const auto& d : board_draws) {
+      glUniform1f(loc_albedo, d.albedo);
+      glUniform1ui(loc_id, d.id);
+      glDrawArrays(GL_TRIANGLES, d.first, d.count);
+    }
   }
 
   // One multisampled pass, resolved (averaged) into the single-sample radiance target.
@@ -416,14 +543,21 @@ struct Renderer::Impl {
     glReadPixels(0, 0, out.cols, out.rows, format, type, out.data);
   }
 
-  // For every pixel of the distorted image, where it is in the wider pinhole render (whose
-  // principal point is shifted by the margin).
-  void ensure_distortion_map(const geometry::CameraModel& c, double margin_x, double margin_y) {
-    if (map_camera.width == c.width && map_camera.height == c.height && map_camera.fx == c.fx &&
-        map_camera.fy == c.fy && map_camera.cx == c.cx && map_camera.cy == c.cy &&
-        map_camera.distortion == c.distortion && !map_x.empty()) {
-      return;
+  // For every pixel of the distorted image, where it is in the pinhole render, which is
+  // wider by the margins (its principal point shifted by them) so that it covers every pixel
+  // the distorted image sees, plus the bilinear neighbour (else corners come out black).
+  const DistortionMap& distortion_map(const geometry::CameraModel& c) {
+    constexpr std::size_t cached_maps = 4;
+    const auto same = [&c](const DistortionMap& m) {
+      const auto& o = m.camera;
+      return o.width == c.width && o.height == c.height && o.fx == c.fx && o.fy == c.fy &&
+             o.cx == c.cx && o.cy == c.cy && o.distortion == c.distortion;
+    };
+    if (const auto it = std::find_if(maps.begin(), maps.end(), same); it != maps.end()) {
+      std::rotate(it, it + 1, maps.end());
+      return maps.back();
     }
+    if (maps.size() == cached_maps) maps.erase(maps.begin());
     std::vector<cv::Point2f> distorted;
     distorted.reserve(static_cast<std::size_t>(c.width) * c.height);
     for (int y = 0; y < c.height; ++y) {
@@ -435,8 +569,18 @@ struct Renderer::Impl {
     cv::undistortPoints(
         distorted, normalised, K, dist, cv::noArray(), cv::noArray(),
         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-9));
-    map_x.create(c.height, c.width, CV_32F);
-    map_y.create(c.height, c.width, CV_32F);
+    double over_x = 0, over_y = 0;  // furthest outside the undistorted image, in pixels
+    for (const auto& p : normalised) {
+      const double u = c.fx * p.x + c.cx, v = c.fy * p.y + c.cy;
+      over_x = std::max({over_x, -u, u - (c.width - 1)});
+      over_y = std::max({over_y, -v, v - (c.height - 1)});
+    }
+    const auto margin = [](double over, int size) {
+      const int px = static_cast<int>(std::ceil(std::min(over, static_cast<double>(size)))) + 2;
+      return (px + margin_step_px - 1) / margin_step_px * margin_step_px;
+    };
+    const int margin_x = margin(over_x, c.width), margin_y = margin(over_y, c.height);
+    cv::Mat map_x(c.height, c.width, CV_32F), map_y(c.height, c.width, CV_32F);
     for (int y = 0; y < c.height; ++y) {
       for (int x = 0; x < c.width; ++x) {
         const auto& p = normalised[static_cast<std::size_t>(y) * c.width + x];
@@ -444,7 +588,8 @@ struct Renderer::Impl {
         map_y.at<float>(y, x) = static_cast<float>(c.fy * p.y + c.cy + margin_y);
       }
     }
-    map_camera = c;
+    maps.push_back({c, map_x, map_y, margin_x, margin_y});
+    return maps.back();
   }
 };
 
@@ -463,13 +608,14 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
   const bool distort = has_distortion(camera);
   // With distortion a wider pinhole image is rendered and warped; bilinear warping is
   // symmetric, so it blurs a little but moves no edge.
-  const double margin_x = distort ? std::ceil(margin_fraction * camera.width) : 0;
-  const double margin_y = distort ? std::ceil(margin_fraction * camera.height) : 0;
-  const int w = camera.width + 2 * static_cast<int>(margin_x);
-  const int h = camera.height + 2 * static_cast<int>(margin_y);
+  const Impl::DistortionMap* map = distort ? &gl.distortion_map(camera) : nullptr;
+  const int margin_x = map != nullptr ? map->margin_x : 0;
+  const int margin_y = map != nullptr ? map->margin_y : 0;
+  const int w = camera.width + 2 * margin_x;
+  const int h = camera.height + 2 * margin_y;
   const double cx = camera.cx + margin_x, cy = camera.cy + margin_y;
 
-  gl.fill_vertices(camera_pose.inverse(), meshes, boards);
+  gl.prepare_geometry(camera_pose.inverse(), meshes, boards);
   gl.ensure_framebuffer(w, h);
   gl.prepare_draw(w, h, options);
 
@@ -500,12 +646,11 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
 
   RenderedView view;
   cv::Mat radiance_px;
-  if (distort) {
-    gl.ensure_distortion_map(camera, margin_x, margin_y);
-    cv::remap(radiance, radiance_px, gl.map_x, gl.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  if (map != nullptr) {
+    cv::remap(radiance, radiance_px, map->x, map->y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
     // Depth and ids of the nearest sample: never a mix of two surfaces.
-    cv::remap(depth, view.depth_m, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-    cv::remap(ids, view.ids, gl.map_x, gl.map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    cv::remap(depth, view.depth_m, map->x, map->y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    cv::remap(ids, view.ids, map->x, map->y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
   } else {
     radiance_px = radiance;
     view.depth_m = depth;

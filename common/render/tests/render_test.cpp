@@ -168,6 +168,56 @@ TEST(Render, BackFacesOfClosedMeshesAreNotDrawn) {
   EXPECT_EQ(cv::countNonZero(view.ids), 0);
 }
 
+// Meshes live on the GPU between frames: one mesh drawn twice in a frame, and a mesh edited
+// in place between frames, must come out as they are now.
+TEST(Render, OneMeshDrawnTwiceShowsBothInstances) {
+  render::Renderer renderer;
+  sim::Mesh square;
+  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
+  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  const render::MeshInstance left{&square, Eigen::Isometry3d(Eigen::Translation3d(-0.06, 0, 0.4)),
+                                  5};
+  const render::MeshInstance right{&square, Eigen::Isometry3d(Eigen::Translation3d(0.06, 0, 0.4)),
+                                   6, 0.9};
+  render::RenderOptions options;
+  options.exposure = 0.3;  // unsaturated at 0.4 m
+  const auto view = renderer.render(reference_camera(0.0), Eigen::Isometry3d::Identity(),
+                                    {left, right}, {}, options);
+  // Centres at u = cx -/+ 1621.6 * 0.06 / 0.4 = 79 and 565; the gap between them at cx.
+  EXPECT_EQ(view.ids.at<std::uint16_t>(238, 79), 5);
+  EXPECT_EQ(view.ids.at<std::uint16_t>(238, 565), 6);
+  EXPECT_EQ(view.ids.at<std::uint16_t>(238, 322), 0);
+  EXPECT_GT(view.grey.at<std::uint8_t>(238, 565), view.grey.at<std::uint8_t>(238, 79))
+      << "each instance keeps its own albedo";
+}
+
+TEST(Render, AMeshEditedBetweenFramesIsDrawnAsItIsNow) {
+  render::Renderer renderer;
+  sim::Mesh square;
+  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
+  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 3};
+  const auto camera = reference_camera(0.0);
+  const auto before =
+      renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, render::RenderOptions{});
+  ASSERT_EQ(before.ids.at<std::uint16_t>(238, 322), 3);
+  for (auto& v : square.vertices) v.x() += 0.3;  // same counts, now out of view
+  const auto after =
+      renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, render::RenderOptions{});
+  EXPECT_EQ(cv::countNonZero(after.ids), 0);
+}
+
+TEST(Render, RejectsMeshesWithVertexIndicesOutOfRange) {
+  render::Renderer renderer;
+  sim::Mesh broken;
+  broken.vertices = {{0, 0, 0}, {0.01, 0, 0}, {0, 0.01, 0}};
+  broken.triangles = {{0, 1, 3}};
+  EXPECT_THROW(
+      renderer.render(reference_camera(0.0), Eigen::Isometry3d::Identity(),
+                      {{&broken, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4))}}, {}, {}),
+      std::invalid_argument);
+}
+
 TEST(Render, RejectsBadArgumentsByName) {
   render::Renderer renderer;
   auto camera = reference_camera(0.0);

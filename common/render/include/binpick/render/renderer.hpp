@@ -67,7 +67,13 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   // `camera_pose`: camera frame in world. Throws std::invalid_argument naming the bad
-  // argument (empty mesh, non-positive size or focal length, supersampling not 1, 2, 4, 6 or 8).
+  // argument (empty mesh, vertex index out of range, non-positive size or focal length,
+  // supersampling not 1, 2, 4, 6 or 8).
+  //
+  // Meshes stay on the GPU between calls, keyed by address and checked by a content hash
+  // every call: a mesh edited in place (or freed and replaced at the same address) is
+  // uploaded again, and one unused for 64 calls is dropped. Rendering many instances of one
+  // mesh costs one upload.
   RenderedView render(const geometry::CameraModel& camera, const Eigen::Isometry3d& camera_pose,
                       const std::vector<MeshInstance>& meshes,
                       const std::vector<Chessboard>& boards, const RenderOptions& options);
