@@ -187,8 +187,8 @@ std::vector<Message> Controller::handle(const Message& message, double now) {
           // Every STOP stops; a gripper stroke is left to finish so that no part is dropped.
           if (motion_ && !motion_->abort) brake(now, {Code::stopped, "stopped by STOP"});
         } else if constexpr (std::is_same_v<T, protocol::Reset>) {
-          // The only fault this controller raises, HEARTBEAT_LOST, is gone once a link carries
-          // the RESET.
+          // Both faults this controller raises are gone once RESET arrives: HEARTBEAT_LOST
+          // because a link carries it, COLLISION because the robot stands still.
           fault_ = Code::none;
           fault_text_.clear();
           out.push_back(state());
@@ -358,6 +358,16 @@ void Controller::advance_motion(double now, Out& out) {
     position_error_ = m.from_position_error + s * (m.to_position_error - m.from_position_error);
     rotation_error_ = m.from_rotation_error.slerp(s, m.to_rotation_error);
   }
+  if (contact_check_) {
+    const auto contact = contact_check_(state());
+    if (contact && !in_contact_ && fault_ == Code::none) {
+      fault_ = Code::collision;
+      fault_text_ = *contact;
+      out.push_back(protocol::Fault{fault_, *contact});
+      brake(now, {fault_, *contact});
+    }
+    in_contact_ = contact.has_value();
+  }
   if (!at_rest) return;
   const auto id = *running_id_;
   protocol::Message result = protocol::Done{id};
@@ -375,6 +385,7 @@ void Controller::advance_stroke(double now, Out& out) {
   if (fraction < 1) return;
   gripper_ = g.at_rest;
   stroke_.reset();
+  holding_ = grip_check_ && grip_check_(state());
   finish(protocol::Done{*running_id_}, out);
 }
 

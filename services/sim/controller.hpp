@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -94,6 +95,18 @@ class Controller {
   protocol::State state() const;
   std::uint32_t boot_id() const { return config_.boot_id; }
 
+  // What the gripper holds is the physics world's business (world.hpp): at the end of every
+  // gripper stroke the controller calls this with its measured state (gripper at rest) and
+  // reports the answer as STATE's `holding`. Without one the gripper never holds anything.
+  using GripCheck = std::function<bool(const protocol::State& state)>;
+  void set_grip_check(GripCheck check) { grip_check_ = std::move(check); }
+  // The on-line collision monitor (collision.hpp): called with the measured state after every
+  // step of a motion; a contact (its text) that was not there at the step before raises the
+  // COLLISION fault and brakes. Only new contacts count, so that after RESET the robot can move
+  // out of the contact it stopped in.
+  using ContactCheck = std::function<std::optional<std::string>(const protocol::State& state)>;
+  void set_contact_check(ContactCheck check) { contact_check_ = std::move(check); }
+
  private:
   using Out = std::vector<protocol::Message>;
   // What an ERROR carries, for a rejection or for the end of an ACKed command.
@@ -158,8 +171,11 @@ class Controller {
   bool moving_ = false;
   double opening_ = 0;
   protocol::GripperState gripper_ = protocol::GripperState::closed;
-  // Whether the closed gripper holds a part; set by the physics world once it is plugged in.
+  // Whether the closed gripper holds a part, as grip_check_ last answered.
   bool holding_ = false;
+  GripCheck grip_check_;
+  ContactCheck contact_check_;
+  bool in_contact_ = false;
   protocol::Code fault_ = protocol::Code::none;
   std::string fault_text_;
   std::uint32_t last_id_ = 0;

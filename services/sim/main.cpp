@@ -1,21 +1,29 @@
 // binpick-sim: the simulated robot controller. Parses its flags, loads the optional settings
-// file, and serves the robot protocol on 127.0.0.1 until SIGINT or SIGTERM.
+// file, the cell and the part, builds the pile, and serves the robot protocol on 127.0.0.1 and
+// sim/World on the bus until SIGINT or SIGTERM.
 #include <signal.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <numbers>
+#include <optional>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <system_error>
 #include <vector>
 
+#include "binpick/bus/bus.hpp"
+#include "binpick/cell/cell_config.hpp"
 #include "binpick/config/args.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/log/log.hpp"
+#include "collision.hpp"
 #include "controller.hpp"
 #include "server.hpp"
+#include "world.hpp"
+#include "world_publisher.hpp"
 
 namespace {
 
@@ -23,13 +31,23 @@ constexpr const char* usage = R"(usage: binpick-sim [options]
 
 Simulated robot controller: serves the robot protocol (common/protocol/PROTOCOL.md) on
 127.0.0.1 to one robot gateway at a time, moves the flange on straight lines with trapezoidal
-speed profiles, and runs the gripper. Prints "listening on 127.0.0.1:<port>" once ready.
+speed profiles, and runs the gripper. Owns a Bullet pile of parts in the cell's bin: closing
+the gripper with its tool centre point (TCP) in a part attaches that part, opening it outside
+the bin places the part (it leaves the pile, the rest settles). While the robot moves, boxes
+around the gripper and the forearm are checked against the bin and the parts (FCL): a new
+contact raises the COLLISION fault and stops the robot. Publishes sim/World (parts,
+flange, gripper, held part) at every change, and at 50 Hz while the flange moves. Prints
+"listening on 127.0.0.1:<port>" once ready.
 
 options (each overrides the settings file):
   --config FILE       settings file (YAML, every key optional; see below)
+  --cell FILE         cell configuration: bin and cell id (default config/cell.yaml)
+  --part NAME         part of the pile, config/parts/NAME.yaml (default wheel_hub)
+  --parts N           parts in the pile, 1 <= N <= 200 (default 20)
+  --domain D          DDS domain of sim/World, 0 <= D <= 232 (default 0)
   --port N            TCP port (default 30700; 0: any free port)
   --time-scale X      run motions and the gripper X times faster, 0 < X <= 1000 (default 1)
-  --seed N            seed of the robot error model (default 1)
+  --seed N            seed of the pile and of the robot error model (default 1)
   --no-error-model    report poses exactly at their targets (default: repeatability
                       ~0.05 mm and ~0.01 deg)
   --log-level L       debug, info, warn or error (default info)
@@ -46,6 +64,10 @@ settings file (SI units unless the key says otherwise):
   home: [0.5, 0, 0.9, 1, 0, 0, 0]                          # x y z qx qy qz qw
   gripper: {max_opening: 0.085, stroke_time: 0.3}
   link_timeout: 1
+  # TCP along flange z; a part is grasped with the TCP inside one of its collision boxes grown
+  # by the tolerance, else the part whose origin or a taught grasp of it is nearest the TCP
+  # within the radius.
+  world: {tool_offset_mm: 200, grasp_tolerance_mm: 5, grasp_radius_mm: 20}
 
 Start-up errors exit with status 2 and one line on stderr.
 )";
@@ -53,6 +75,11 @@ Start-up errors exit with status 2 and one line on stderr.
 struct Settings {
   binpick::sim::ControllerConfig controller;
   binpick::sim::ServerConfig server;
+  binpick::sim::WorldConfig world;
+  std::string cell_file = binpick::config::default_config_path("cell.yaml");
+  std::string part = "wheel_hub";
+  int parts = 20;
+  int domain = 0;
 };
 
 [[noreturn]] void usage_error(const std::string& problem) {
@@ -69,7 +96,7 @@ Eigen::Vector3d vector3(const binpick::config::Value& value) {
 void load_settings(const std::string& path, Settings& s) {
   const auto file = binpick::config::load_file(path);
   const auto top = file.as_map({"port", "time_scale", "seed", "error_model", "workspace", "limits",
-                                "home", "gripper", "link_timeout"});
+                                "home", "gripper", "link_timeout", "world"});
   auto& c = s.controller;
   s.server.port = static_cast<std::uint16_t>(top.get("port", std::int64_t{30700}, 0, 65535));
   c.time_scale = top.get("time_scale", c.time_scale, 1e-9, 1000);
@@ -105,6 +132,14 @@ void load_settings(const std::string& path, Settings& s) {
     c.gripper_max_opening = m.get("max_opening", c.gripper_max_opening, 1e-4, 1);
     c.gripper_stroke_time = m.get("stroke_time", c.gripper_stroke_time, 1e-3, 10);
   }
+  if (const auto v = top.optional("world")) {
+    auto& w = s.world;
+    const auto m = v->as_map({"tool_offset_mm", "grasp_tolerance_mm", "grasp_radius_mm"});
+    const double offset = m.get("tool_offset_mm", w.tool_offset.translation().z() * 1e3, 0, 2000);
+    w.tool_offset = Eigen::Translation3d(0, 0, offset * 1e-3) * Eigen::Isometry3d::Identity();
+    w.grasp_tolerance = m.get("grasp_tolerance_mm", w.grasp_tolerance * 1e3, 0, 100) * 1e-3;
+    w.grasp_radius = m.get("grasp_radius_mm", w.grasp_radius * 1e3, 0, 500) * 1e-3;
+  }
 }
 
 Settings parse(const std::vector<std::string>& args) {
@@ -121,6 +156,14 @@ Settings parse(const std::vector<std::string>& args) {
   while (reader.next()) {
     if (reader.is("--config")) {
       reader.value();  // read above
+    } else if (reader.is("--cell")) {
+      s.cell_file = reader.value();
+    } else if (reader.is("--part")) {
+      s.part = reader.value();
+    } else if (reader.is("--parts")) {
+      s.parts = static_cast<int>(reader.integer(1, 200));
+    } else if (reader.is("--domain")) {
+      s.domain = static_cast<int>(reader.integer(0, 232));
     } else if (reader.is("--port")) {
       s.server.port = static_cast<std::uint16_t>(reader.integer(0, 65535));
     } else if (reader.is("--time-scale")) {
@@ -173,9 +216,44 @@ int main(int argc, char** argv) {
   // A new boot id at every start tells the gateway that the id memory is gone.
   settings.controller.boot_id = std::random_device{}() & binpick::protocol::kMaxId;
 
+  std::optional<binpick::sim::SimWorld> world;
+  binpick::bus::QosConfig qos;
+  try {
+    qos = binpick::bus::load_qos_config(binpick::bus::default_qos_path());
+    const auto cell = binpick::cell::load_cell_config(settings.cell_file);
+    settings.world.cell_id = cell.cell_id;
+    auto model = binpick::sim::make_part_model(binpick::sim::load_part(
+        binpick::config::default_config_path("parts/" + settings.part + ".yaml")));
+    binpick::sim::PileOptions pile;
+    pile.part_count = settings.parts;
+    pile.seed = settings.controller.seed;
+    world.emplace(std::move(model), cell.bin, pile, settings.world);
+  } catch (const binpick::config::ConfigError& e) {
+    std::cerr << e.what() << "\n";
+    return binpick::config::exit_config_error;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "binpick-sim: " << e.what() << "\n";
+    return binpick::config::exit_config_error;
+  }
+  LOG_INFO << world->parts().size() << " " << settings.part << " parts in the bin"
+           << (world->at_rest() ? "" : " (not at rest)");
+
+  binpick::bus::Participant participant(
+      {.domain_id = settings.domain, .name = "binpick-sim", .qos = qos});
+  binpick::sim::WorldPublisher publisher(participant, *world);
   binpick::sim::Controller controller(settings.controller);
+  controller.set_grip_check([&](const binpick::protocol::State& s) { return world->grip(s); });
+  const binpick::sim::CollisionMonitor monitor(*world);
+  controller.set_contact_check([&](const binpick::protocol::State& s) {
+    world->follow(s);
+    return monitor.contact();
+  });
   try {
     binpick::sim::Server server(controller, settings.server);
+    server.set_on_step([&](double now) {
+      world->follow(controller.state());
+      publisher.tick(now);
+    });
     running_server = &server;
     struct sigaction action {};
     action.sa_handler = on_signal;

@@ -108,6 +108,7 @@ void Server::run() {
     const double after = now();
     if (after >= next_step) {
       for (const auto& message : controller_.step(after)) send(message);
+      if (on_step_) on_step_(after);
       // A late wake-up is not made up for with a burst of steps: the controller is exact for
       // any step times.
       next_step = std::max(next_step + config_.step_period, after);

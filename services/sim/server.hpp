@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "binpick/protocol/codec.hpp"
@@ -30,6 +31,9 @@ class Server {
   Server& operator=(const Server&) = delete;
 
   std::uint16_t port() const { return port_; }
+  // Called after every controller step with its time, in the loop's thread (the world follows
+  // the flange and publishes from here). Set before run().
+  void set_on_step(std::function<void(double now)> on_step) { on_step_ = std::move(on_step); }
   // Serves until stop(); throws std::system_error if poll(2) fails.
   void run();
   // From any thread or a signal handler (it only writes one byte to a pipe).
@@ -45,6 +49,7 @@ class Server {
 
   Controller& controller_;
   ServerConfig config_;
+  std::function<void(double now)> on_step_;
   std::uint16_t port_ = 0;
   int listen_fd_ = -1;
   int wake_read_fd_ = -1;

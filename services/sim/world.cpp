@@ -1,0 +1,135 @@
+#include "world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "binpick/geometry/pose.hpp"
+#include "binpick/log/log.hpp"
+
+namespace binpick::sim {
+
+Eigen::Isometry3d to_isometry(const protocol::Pose& pose) {
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.translation() = Eigen::Vector3d(pose.x, pose.y, pose.z);
+  out.linear() = Eigen::Quaterniond(pose.qw, pose.qx, pose.qy, pose.qz).normalized().matrix();
+  return out;
+}
+
+SimWorld::SimWorld(PartModel model, const Bin& bin, const PileOptions& pile, WorldConfig config)
+    : model_(std::move(model)), bin_(bin), config_(std::move(config)), pile_(model_, bin_, pile) {
+  refresh_parts();
+}
+
+void SimWorld::refresh_parts() {
+  parts_.clear();
+  for (const PilePart& p : pile_.pile().parts) parts_.push_back({p.id, p.pose});
+}
+
+WorldPart* SimWorld::find(int id) {
+  for (WorldPart& p : parts_) {
+    if (p.id == id) return &p;
+  }
+  return nullptr;
+}
+
+void SimWorld::follow(const protocol::State& state) {
+  const Eigen::Isometry3d flange = to_isometry(state.flange);
+  const bool closed = state.gripper == protocol::GripperState::closed;
+  if (closed != gripper_closed_) {
+    gripper_closed_ = closed;
+    ++events_;
+    ++version_;
+  }
+  if (flange.isApprox(flange_, 1e-12)) return;
+  flange_ = flange;
+  if (held_) find(*held_)->pose = flange_ * grip_;
+  ++version_;
+}
+
+bool SimWorld::grip(const protocol::State& state) {
+  follow(state);
+  if (gripper_closed_ && !held_) {
+    if (const auto id = part_at_tool_centre_point()) {
+      held_ = id;
+      grip_ = flange_.inverse() * find(*id)->pose;
+      ++events_;
+      ++version_;
+      LOG_INFO << "part " << *id << " attached";
+    }
+  } else if (!gripper_closed_ && held_) {
+    release();
+  }
+  return held_.has_value();
+}
+
+std::optional<int> SimWorld::part_at_tool_centre_point() const {
+  const Eigen::Vector3d tcp = tool_centre_point().translation();
+  std::optional<int> inside, near;
+  double inside_distance = std::numeric_limits<double>::infinity();
+  double near_distance = config_.grasp_radius;
+  for (const WorldPart& p : parts_) {
+    const double distance = (p.pose.translation() - tcp).norm();
+    // Taught grasps may put the TCP where the part has no material (inside a bore).
+    double near_grasp = distance;
+    for (const Grasp& g : model_.part.grasps) {
+      near_grasp = std::min(near_grasp, (p.pose * g.pose.translation() - tcp).norm());
+    }
+    if (near_grasp <= near_distance) {
+      near = p.id;
+      near_distance = near_grasp;
+    }
+    if (distance >= inside_distance) continue;
+    const Eigen::Vector3d in_part = p.pose.inverse() * tcp;
+    for (const Box& box : model_.collision_boxes) {
+      const Eigen::Vector3d in_box = (box.pose.inverse() * in_part).cwiseAbs();
+      if ((in_box.array() <= box.half_extents.array() + config_.grasp_tolerance).all()) {
+        inside = p.id;
+        inside_distance = distance;
+        break;
+      }
+    }
+  }
+  return inside ? inside : near;
+}
+
+void SimWorld::release() {
+  const int id = *held_;
+  held_.reset();
+  // Whether the part lands outside the bin is decided by the TCP over the bin's footprint.
+  const Eigen::Vector3d tcp = bin_.pose.inverse() * tool_centre_point().translation();
+  const bool over_bin =
+      std::abs(tcp.x()) <= bin_.inner_size_x / 2 && std::abs(tcp.y()) <= bin_.inner_size_y / 2;
+  pile_.remove_and_settle(id);
+  refresh_parts();
+  if (over_bin) {
+    ++dropped_;
+    LOG_WARN << "part " << id << " released over the bin: the pile cannot take it back, it "
+             << "leaves the world";
+  } else {
+    ++placed_;
+    LOG_INFO << "part " << id << " placed (" << placed_ << " so far)";
+  }
+  ++events_;
+  ++version_;
+}
+
+msg::sim::World SimWorld::message(std::int64_t stamp_ns) const {
+  msg::sim::World w;
+  w.header.cell_id = config_.cell_id;
+  w.header.source = "binpick-sim";
+  w.header.stamp_ns = stamp_ns;
+  w.step = version_;
+  w.flange_pose = geometry::to_msg(flange_);
+  w.gripper_closed = gripper_closed_;
+  w.held_part = held_ ? *held_ : -1;
+  w.parts.reserve(parts_.size());
+  for (const WorldPart& p : parts_) {
+    w.parts.push_back(
+        {static_cast<std::uint32_t>(p.id), model_.part.name, geometry::to_msg(p.pose)});
+  }
+  return w;
+}
+
+}  // namespace binpick::sim
