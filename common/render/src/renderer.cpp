@@ -299,17 +299,21 @@ struct Renderer::Impl {
   ~Impl() {
     // Current without throwing: a destructor must not, and deleting names is harmless if not.
     OSMesaMakeCurrent(context, default_buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
+    free_framebuffers();
+    for (auto& [mesh, b] : mesh_cache) free_buffers(b);
+    glDeleteBuffers(1, &board_vbo);
+    glDeleteVertexArrays(1, &board_vao);
+    glDeleteProgram(program);
+    OSMesaDestroyContext(context);
+  }
+
+  void free_framebuffers() {
     glDeleteFramebuffers(1, &fbo);
     glDeleteTextures(3, targets);
     glDeleteRenderbuffers(1, &depth_buffer);
     glDeleteFramebuffers(1, &msaa_fbo);
     glDeleteRenderbuffers(1, &msaa_radiance);
     glDeleteRenderbuffers(1, &msaa_depth);
-    for (auto& [mesh, b] : mesh_cache) free_buffers(b);
-    glDeleteBuffers(1, &board_vbo);
-    glDeleteVertexArrays(1, &board_vao);
-    glDeleteProgram(program);
-    OSMesaDestroyContext(context);
   }
 
   // Every call makes this context current: several renderers may live in one process.
@@ -321,14 +325,7 @@ struct Renderer::Impl {
 
   void ensure_framebuffer(int w, int h) {
     if (w == fbo_w && h == fbo_h) return;
-    if (fbo != 0) {
-      glDeleteFramebuffers(1, &fbo);
-      glDeleteTextures(3, targets);
-      glDeleteRenderbuffers(1, &depth_buffer);
-      glDeleteFramebuffers(1, &msaa_fbo);
-      glDeleteRenderbuffers(1, &msaa_radiance);
-      glDeleteRenderbuffers(1, &msaa_depth);
-    }
+    if (fbo != 0) free_framebuffers();
     glGenFramebuffers(1, &fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glGenTextures(3, targets);

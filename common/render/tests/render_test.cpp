@@ -48,6 +48,18 @@ std::vector<cv::Point2f> projected_corners(const geometry::CameraModel& c,
   return {image.begin(), image.end()};
 }
 
+// A 10 cm square in z = 0, facing -z (towards a camera at the origin looking along +z) or +z.
+sim::Mesh square_mesh(bool facing_camera) {
+  sim::Mesh m;
+  m.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
+  if (facing_camera) {
+    m.triangles = {{0, 2, 1}, {0, 3, 2}};
+  } else {
+    m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  }
+  return m;
+}
+
 struct CornerErrors {
   double rms_px = 1e9;
   double worst_px = 0;
@@ -98,9 +110,7 @@ TEST(Render, ChessboardCornersLandOnTheirProjectionsThroughBarrelDistortion) {
 
 TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {
   render::Renderer renderer;
-  sim::Mesh square;  // 10 cm square facing the camera, 0.4 m away
-  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  const auto square = square_mesh(true);  // placed 0.4 m in front of the camera
   render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 7};
   render::MeshInstance far{&square, Eigen::Isometry3d(Eigen::Translation3d(0.06, 0, 0.6)), 9};
   const auto camera = reference_camera(0.0);
@@ -121,9 +131,7 @@ TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {
 
 TEST(Render, NearSurfacesHideFarOnesInTheImageToo) {
   render::Renderer renderer;
-  sim::Mesh square;
-  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  auto square = square_mesh(true);
   const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 1};
   const render::MeshInstance far{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.45)), 2};
   const auto camera = reference_camera(0.0);
@@ -140,9 +148,7 @@ TEST(Render, NearSurfacesHideFarOnesInTheImageToo) {
 
 TEST(Render, EachFrameStartsFromNothing) {
   render::Renderer renderer;
-  sim::Mesh square;
-  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  auto square = square_mesh(true);
   const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 3};
   const auto camera = reference_camera(0.0);
   const auto first =
@@ -158,9 +164,7 @@ TEST(Render, EachFrameStartsFromNothing) {
 
 TEST(Render, BackFacesOfClosedMeshesAreNotDrawn) {
   render::Renderer renderer;
-  sim::Mesh away;  // a square facing away from the camera: the back of some solid
-  away.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  away.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const auto away = square_mesh(false);  // the back of some solid
   const auto view =
       renderer.render(reference_camera(0.0), Eigen::Isometry3d::Identity(),
                       {{&away, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 4}}, {},
@@ -172,9 +176,7 @@ TEST(Render, BackFacesOfClosedMeshesAreNotDrawn) {
 // in place between frames, must come out as they are now.
 TEST(Render, OneMeshDrawnTwiceShowsBothInstances) {
   render::Renderer renderer;
-  sim::Mesh square;
-  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  auto square = square_mesh(true);
   const render::MeshInstance left{&square, Eigen::Isometry3d(Eigen::Translation3d(-0.06, 0, 0.4)),
                                   5};
   const render::MeshInstance right{&square, Eigen::Isometry3d(Eigen::Translation3d(0.06, 0, 0.4)),
@@ -193,9 +195,7 @@ TEST(Render, OneMeshDrawnTwiceShowsBothInstances) {
 
 TEST(Render, AMeshEditedBetweenFramesIsDrawnAsItIsNow) {
   render::Renderer renderer;
-  sim::Mesh square;
-  square.vertices = {{-0.05, -0.05, 0}, {0.05, -0.05, 0}, {0.05, 0.05, 0}, {-0.05, 0.05, 0}};
-  square.triangles = {{0, 2, 1}, {0, 3, 2}};  // facing the camera (-z)
+  auto square = square_mesh(true);
   const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 3};
   const auto camera = reference_camera(0.0);
   const auto before =
