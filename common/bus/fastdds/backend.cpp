@@ -37,7 +37,7 @@ struct TypeSupport {
   void* (*make_sample)();
   void (*free_sample)(void*);
   void (*to_vendor)(const void* domain, void* vendor);
-  void (*from_vendor)(const void* vendor, void* domain);
+  void (*from_vendor)(void* vendor, void* domain);  // may take the vendor sample apart
 };
 
 namespace {
@@ -50,9 +50,7 @@ const TypeSupport& make_type_support(const char* name) {
       [] { return static_cast<void*>(new G()); },
       [](void* p) { delete static_cast<G*>(p); },
       [](const void* d, void* g) { fast::to_fast(*static_cast<const D*>(d), *static_cast<G*>(g)); },
-      [](const void* g, void* d) {
-        fast::from_fast(*static_cast<const G*>(g), *static_cast<D*>(d));
-      }};
+      [](void* g, void* d) { fast::from_fast(*static_cast<G*>(g), *static_cast<D*>(d)); }};
   return support;
 }
 
