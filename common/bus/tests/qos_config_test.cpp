@@ -149,7 +149,7 @@ constexpr const char* valid_qos = R"(profiles:
   event: {reliability: reliable, history: keep_last, depth: 64, durability: transient_local}
   world: {reliability: reliable, history: keep_last, depth: 1, durability: transient_local}
 transport:
-  peers: [10.0.0.2]
+  peers: [127.0.0.22]
   max_message_bytes: 65500
   fragment_bytes: 16000
 )";
@@ -161,7 +161,7 @@ TEST(QosFile, BaseOfTheBadFilesIsValid) {
   EXPECT_EQ(qos.profile("heartbeat").reliability, Reliability::best_effort);
   EXPECT_EQ(qos.profile("heartbeat").liveliness_lease, 1000ms);
   EXPECT_EQ(qos.profile("image").depth, 2);
-  EXPECT_EQ(qos.transport.peers, std::vector<std::string>{"10.0.0.2"});
+  EXPECT_EQ(qos.transport.peers, std::vector<std::string>{"127.0.0.22"});
 }
 
 struct BadQos {
@@ -214,9 +214,9 @@ const BadQos bad_files[] = {
     {"default_fragment_above_max_message", "  max_message_bytes: 65500\n  fragment_bytes: 16000\n",
      "  max_message_bytes: 8000\n", 16, "transport.max_message_bytes",
      "must be at least fragment_bytes (16000)"},
-    {"peers_not_a_list", "peers: [10.0.0.2]", "peers: 10.0.0.2", 15, "transport.peers",
-     "expected a list, got \"10.0.0.2\""},
-    {"empty_peer", "peers: [10.0.0.2]", "peers: [10.0.0.2, \"\"]", 15, "transport.peers[1]",
+    {"peers_not_a_list", "peers: [127.0.0.22]", "peers: 127.0.0.22", 15, "transport.peers",
+     "expected a list, got \"127.0.0.22\""},
+    {"empty_peer", "peers: [127.0.0.22]", "peers: [127.0.0.22, \"\"]", 15, "transport.peers[1]",
      "expected an IPv4 address or host name, got an empty string"},
     {"unknown_top_level_key", "transport:", "transports:", 14, "transports",
      "unknown key (expected one of profiles, transport)"},
@@ -272,32 +272,32 @@ TEST(QosFile, MissingFileIsAConfigError) {
 TEST(ApplyEnvironment, LeavesSettingsAloneWithoutVariables) {
   const NoEnvironmentOverrides no_overrides;
   TransportSettings t;
-  t.interfaces = {"192.168.1.5"};
-  t.peers = {"192.168.1.6"};
+  t.interfaces = {"127.0.0.25"};
+  t.peers = {"127.0.0.26"};
   t.shared_memory = false;
   apply_environment(t);
-  EXPECT_EQ(t.interfaces, std::vector<std::string>{"192.168.1.5"});
-  EXPECT_EQ(t.peers, std::vector<std::string>{"192.168.1.6"});
+  EXPECT_EQ(t.interfaces, std::vector<std::string>{"127.0.0.25"});
+  EXPECT_EQ(t.peers, std::vector<std::string>{"127.0.0.26"});
   EXPECT_FALSE(t.shared_memory);
 }
 
 TEST(ApplyEnvironment, ReplacesAddressListsFromCommaSeparatedValues) {
   const NoEnvironmentOverrides no_overrides;
-  const ScopedEnv interfaces("BINPICK_INTERFACES", "127.0.0.1,10.0.0.1");
-  const ScopedEnv peers("BINPICK_PEERS", ",10.0.0.2,,10.0.0.3,");
+  const ScopedEnv interfaces("BINPICK_INTERFACES", "127.0.0.1,127.0.0.21");
+  const ScopedEnv peers("BINPICK_PEERS", ",127.0.0.22,,127.0.0.23,");
   TransportSettings t;
-  t.interfaces = {"192.168.1.5"};
+  t.interfaces = {"127.0.0.25"};
   apply_environment(t);
-  EXPECT_EQ(t.interfaces, (std::vector<std::string>{"127.0.0.1", "10.0.0.1"}));
+  EXPECT_EQ(t.interfaces, (std::vector<std::string>{"127.0.0.1", "127.0.0.21"}));
   // Empty items (stray commas) are dropped rather than handed to DDS as addresses.
-  EXPECT_EQ(t.peers, (std::vector<std::string>{"10.0.0.2", "10.0.0.3"}));
+  EXPECT_EQ(t.peers, (std::vector<std::string>{"127.0.0.22", "127.0.0.23"}));
 }
 
 TEST(ApplyEnvironment, EmptyVariableClearsTheList) {
   const NoEnvironmentOverrides no_overrides;
   const ScopedEnv peers("BINPICK_PEERS", "");
   TransportSettings t;
-  t.peers = {"10.0.0.2"};
+  t.peers = {"127.0.0.22"};
   apply_environment(t);
   // No peers means multicast discovery; an empty variable is how a container asks for it.
   EXPECT_TRUE(t.peers.empty());
@@ -306,35 +306,14 @@ TEST(ApplyEnvironment, EmptyVariableClearsTheList) {
 TEST(ApplyEnvironment, SharedMemoryFollowsBinpickShm) {
   const NoEnvironmentOverrides no_overrides;
   TransportSettings t;
-  {
-    const ScopedEnv shm("BINPICK_SHM", "0");
+  // In order: each value applied to the result of the one before.
+  const std::pair<const char*, bool> steps[] = {{"0", false},     {"1", true},      {"off", false},
+                                                {"maybe", false},  // unknown: left as it was
+                                                {"true", true},   {"false", false}, {"on", true}};
+  for (const auto& [value, expected] : steps) {
+    const ScopedEnv shm("BINPICK_SHM", value);
     apply_environment(t);
-    EXPECT_FALSE(t.shared_memory);
-  }
-  {
-    const ScopedEnv shm("BINPICK_SHM", "1");
-    apply_environment(t);
-    EXPECT_TRUE(t.shared_memory);
-  }
-}
-
-TEST(ApplyEnvironment, SharedMemoryTakesWordsAndIgnoresNonsense) {
-  const NoEnvironmentOverrides no_overrides;
-  TransportSettings t;
-  {
-    const ScopedEnv shm("BINPICK_SHM", "off");
-    apply_environment(t);
-    EXPECT_FALSE(t.shared_memory);
-  }
-  {
-    const ScopedEnv shm("BINPICK_SHM", "maybe");
-    apply_environment(t);
-    EXPECT_FALSE(t.shared_memory) << "an unknown word leaves the setting as it was";
-  }
-  {
-    const ScopedEnv shm("BINPICK_SHM", "true");
-    apply_environment(t);
-    EXPECT_TRUE(t.shared_memory);
+    EXPECT_EQ(t.shared_memory, expected) << "BINPICK_SHM=" << value;
   }
 }
 

@@ -156,11 +156,11 @@ TEST(ConfigRead, MapOrListWhereScalarIsExpected) {
 }
 
 TEST(ConfigRead, ScalarWhereMapOrListIsExpected) {
-  const auto m = load_map("robot: arm\npeers: 10.0.0.2\n", {"robot", "peers"});
+  const auto m = load_map("robot: arm\npeers: 127.0.0.22\n", {"robot", "peers"});
   EXPECT_EQ(message_of([&] { m.required("robot").as_map({"speed"}); }),
             "cell.yaml:1: robot: expected a map, got \"arm\"");
   EXPECT_EQ(message_of([&] { m.required("peers").as_list(); }),
-            "cell.yaml:2: peers: expected a list, got \"10.0.0.2\"");
+            "cell.yaml:2: peers: expected a list, got \"127.0.0.22\"");
 }
 
 TEST(ConfigRead, EmptyDocumentIsNotAMap) {
