@@ -1,0 +1,784 @@
+// Search: exhaustive over position, angle and scale on the model's coarsest level, then each
+// candidate is followed down the pyramid in a small window and refined by least squares on
+// the full-resolution edges (Steger 2001; Ulrich & Steger 2002).
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <opencv2/core/hal/intrin.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <thread>
+
+#include "binpick/vision/shape_model.hpp"
+#include "gradients.hpp"
+
+namespace binpick::vision {
+namespace detail {
+
+// A model point rotated and scaled for one (angle, scale), rounded to the level's grid.
+struct Offset {
+  int dx = 0, dy = 0;
+  float mx = 0, my = 0;
+};
+
+// A pose hypothesis on some pyramid level: position in that level's pixels.
+struct Pose {
+  double x = 0, y = 0, angle = 0, scale = 1, score = 0;
+  int model = 0;
+  cv::Matx22d affine;  // model offsets to image offsets, when fitted as a tilted plane
+  int level = 0;       // the pyramid level x and y are on
+};
+
+// Unit gradient directions of one pyramid level of the search image, zero where the
+// gradient is weaker than the minimum contrast and in a zero border of `pad` pixels (so that
+// model points off the image score 0 and the inner loops need no bounds checks).
+struct DirectionField {
+  cv::Mat nx, ny;
+  int pad = 0;
+  int cols = 0, rows = 0;
+  const float* at_x(int x, int y) const { return nx.ptr<float>(y + pad) + x + pad; }
+  const float* at_y(int x, int y) const { return ny.ptr<float>(y + pad) + x + pad; }
+};
+
+}  // namespace detail
+
+namespace {
+
+using detail::DirectionField;
+using detail::Offset;
+using detail::Pose;
+
+constexpr double deg = CV_PI / 180;
+// The coarse levels score on blurred images with rounded point offsets: a true pose scores
+// a little lower there, so they keep candidates slightly below the final minimum.
+constexpr double top_level_slack = 0.1;
+constexpr double tracking_slack = 0.05;
+constexpr int max_candidates = 256;
+constexpr float max_rigid_radius_px = 32;
+// |cos| of the angle between an edge found by the refinement and the model's normal.
+constexpr double min_edge_agreement = 0.9;
+
+void validate(const cv::Mat& image, const std::vector<ShapeModel>& models, const SearchOptions& o) {
+  auto fail = [](const std::string& problem) {
+    throw VisionError("find_shape_models: " + problem);
+  };
+  if (image.empty()) fail("image: empty");
+  if (image.type() != CV_8UC1) fail("image: expected CV_8UC1 (8-bit grey)");
+  if (models.empty()) fail("models: none given");
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    if (models[i].levels.empty() || models[i].levels.front().points.empty()) {
+      fail("models[" + std::to_string(i) + "]: has no points (not trained?)");
+    }
+  }
+  if (!(o.angle_extent_deg > 0 && o.angle_extent_deg <= 360)) {
+    fail("options.angle_extent_deg: expected (0, 360]");
+  }
+  if (!(o.scale_min > 0 && o.scale_min <= o.scale_max && o.scale_max <= 10)) {
+    fail("options.scale_min/scale_max: expected 0 < scale_min <= scale_max <= 10");
+  }
+  if (!(o.min_score > 0 && o.min_score <= 1)) fail("options.min_score: expected (0, 1]");
+  if (!(o.max_overlap >= 0 && o.max_overlap <= 1)) fail("options.max_overlap: expected [0, 1]");
+  if (o.num_matches < 0) fail("options.num_matches: expected >= 0");
+  if (!(o.greediness >= 0 && o.greediness <= 1)) fail("options.greediness: expected [0, 1]");
+  if (o.min_contrast < 0) fail("options.min_contrast: expected >= 0");
+  if (!(o.max_tilt_deg >= 0 && o.max_tilt_deg <= 60))
+    fail("options.max_tilt_deg: expected [0, 60]");
+  if (o.threads < 1) fail("options.threads: expected >= 1");
+  const cv::Rect whole(0, 0, image.cols, image.rows);
+  if (!o.roi.empty() && (o.roi & whole) != o.roi) fail("options.roi: outside the image");
+}
+
+float min_contrast_of(const ShapeModel& model, const SearchOptions& o) {
+  return static_cast<float>(o.min_contrast > 0 ? o.min_contrast : model.min_contrast);
+}
+
+// Point order for early termination: spread over the whole model, so that every partial sum
+// stands for the whole model, not for one side of it that another part may cover.
+void make_offsets(const ModelLevel& level, double angle, double scale, std::vector<Offset>& out) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  const std::size_t n = level.points.size();
+  // A stride near the golden ratio, coprime with n, visits the trained (row-major) points in an
+  // order whose every prefix covers the model evenly.
+  std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * n));
+  while (std::gcd(stride, n) != 1) ++stride;
+  out.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = (k * stride) % n;
+    const auto& p = level.points[i];
+    const auto& d = level.directions[i];
+    out[k] = {static_cast<int>(std::lround(scale * (c * p.x - s * p.y))),
+              static_cast<int>(std::lround(scale * (s * p.x + c * p.y))),
+              static_cast<float>(c * d.x - s * d.y), static_cast<float>(s * d.x + c * d.y)};
+  }
+}
+
+// Angles of a search range with at most `step` between them; the full circle without its
+// end repeated.
+void angle_grid(double start, double extent, double step, std::vector<double>& out) {
+  out.clear();
+  const bool full = extent >= 2 * CV_PI - 1e-9;
+  const int n = std::max(1, static_cast<int>(std::ceil(extent / step - 1e-9)));
+  const double used = extent / n;
+  for (int i = 0; i < (full ? n : n + 1); ++i) out.push_back(start + i * used);
+}
+
+void scale_grid(double lo, double hi, double step, std::vector<double>& out) {
+  out.clear();
+  const int n = hi > lo ? std::max(1, static_cast<int>(std::ceil((hi - lo) / step - 1e-9))) : 0;
+  for (int i = 0; i <= n; ++i) out.push_back(n == 0 ? lo : lo + (hi - lo) * i / n);
+}
+
+// Ignoring polarity, a point's agreement is |cos| of the angle between the model's and the
+// image's direction, which is 2/pi on average over random directions (clutter); it is
+// rescaled so that clutter scores 0, as with polarity used, and 1 stays a perfect fit. Where
+// the image has no edge (`edge` 0) the agreement is 0 either way.
+constexpr float random_abs_cos = static_cast<float>(2 / CV_PI);
+inline float agreement(float cos_angle, float edge, bool ignore_polarity) {
+  return ignore_polarity ? (std::abs(cos_angle) - random_abs_cos * edge) / (1 - random_abs_cos)
+                         : cos_angle;
+}
+
+// Of a direction-field pixel: 1 where it holds a unit direction, 0 where it holds none.
+inline float edge_at(const DirectionField& f, int x, int y) {
+  const float nx = *f.at_x(x, y), ny = *f.at_y(x, y);
+  return nx * nx + ny * ny;
+}
+
+double level_angle_step(const ModelLevel& level, double scale_max) {
+  return std::atan(1.0 / std::max(1.0, level.radius_px * scale_max));
+}
+
+// Score of one pose with early termination: once the points left cannot lift the mean to
+// the threshold (greediness 0), or the mean so far is below it (greediness 1), give up.
+float score_pose(const DirectionField& f, const std::vector<Offset>& offsets, int x, int y,
+                 bool ignore_polarity, float min_score, float greediness) {
+  const float n = static_cast<float>(offsets.size());
+  const float safe_slope = 1.f / n, greedy_slope = min_score / n;
+  const float slope = (1 - greediness) * safe_slope + greediness * greedy_slope;
+  const float offset = (1 - greediness) * (min_score - 1);
+  float sum = 0;
+  for (std::size_t j = 0; j < offsets.size(); ++j) {
+    const auto& o = offsets[j];
+    const float d = o.mx * *f.at_x(x + o.dx, y + o.dy) + o.my * *f.at_y(x + o.dx, y + o.dy);
+    sum += ignore_polarity ? agreement(d, edge_at(f, x + o.dx, y + o.dy), true) : d;
+    if ((j & 7) == 7 && sum / n < offset + slope * static_cast<float>(j + 1)) return 0.f;
+  }
+  return sum / n;
+}
+
+}  // namespace
+
+struct detail::MatcherBuffers {
+  std::vector<cv::Mat> pyramid;
+  std::vector<DirectionField> fields;
+  std::vector<cv::Mat> gx, gy;  // raw gradients per level, for the refinement
+  detail::GradientScratch gradient_scratch;
+  std::vector<Offset> offsets;
+  std::vector<double> angles, scales;
+  std::vector<float> best_score;
+  std::vector<int> best_pose;
+  std::vector<Pose> candidates, tracked, refined;
+  cv::Mat explained;  // edges explained by the matches kept so far
+  struct Worker {
+    std::vector<float> acc, best_score;
+    std::vector<int> best_pose;
+    std::vector<Offset> offsets;
+  };
+  std::vector<Worker> workers;
+};
+
+namespace {
+using Buffers = detail::MatcherBuffers;
+}  // namespace
+
+ShapeMatcher::ShapeMatcher() : buffers_(std::make_unique<Buffers>()) {}
+ShapeMatcher::~ShapeMatcher() = default;
+ShapeMatcher::ShapeMatcher(ShapeMatcher&&) noexcept = default;
+ShapeMatcher& ShapeMatcher::operator=(ShapeMatcher&&) noexcept = default;
+
+namespace {
+
+// Builds the pyramid and its direction fields, padded for the largest model on each level.
+void prepare(const cv::Mat& image, const std::vector<ShapeModel>& models, const SearchOptions& o,
+             Buffers& b) {
+  std::size_t levels = 0;
+  for (const auto& m : models) levels = std::max(levels, m.levels.size());
+  b.pyramid.resize(levels);
+  b.fields.resize(levels);
+  b.gx.resize(levels);
+  b.gy.resize(levels);
+  image.copyTo(b.pyramid[0]);
+  for (std::size_t l = 1; l < levels; ++l) cv::pyrDown(b.pyramid[l - 1], b.pyramid[l]);
+  for (std::size_t l = 0; l < levels; ++l) {
+    int pad = 2;
+    float min_contrast = static_cast<float>(o.min_contrast);
+    for (const auto& m : models) {
+      if (o.min_contrast <= 0) min_contrast = std::max(min_contrast, m.min_contrast);
+      if (l < m.levels.size()) {
+        pad = std::max(pad, static_cast<int>(std::ceil(m.levels[l].radius_px * o.scale_max)) + 3);
+      }
+    }
+    const cv::Mat& grey = b.pyramid[l];
+    cv::Mat& gx = b.gx[l];
+    cv::Mat& gy = b.gy[l];
+    detail::sobel_gradients(grey, gx, gy, b.gradient_scratch);
+    // Full resolution is searched on directions only by one-level models; the refinement
+    // and the final score read the raw gradients.
+    const bool searched = l > 0 || std::any_of(models.begin(), models.end(),
+                                               [](const auto& m) { return m.levels.size() == 1; });
+    if (!searched) continue;
+    auto& f = b.fields[l];
+    f.pad = pad;
+    f.cols = grey.cols;
+    f.rows = grey.rows;
+    // The right border also covers a whole SIMD register past the last column.
+    const int width = grey.cols + 2 * pad + 16;
+    f.nx.create(grey.rows + 2 * pad, width, CV_32F);
+    f.ny.create(grey.rows + 2 * pad, width, CV_32F);
+    f.nx.setTo(0);
+    f.ny.setTo(0);
+    const float min2 = std::max(min_contrast * min_contrast, 1e-6f);
+    const int lanes = cv::v_float32::nlanes;
+    for (int y = 0; y < grey.rows; ++y) {
+      const float* px = gx.ptr<float>(y);
+      const float* py = gy.ptr<float>(y);
+      float* nx = f.nx.ptr<float>(y + pad) + pad;
+      float* ny = f.ny.ptr<float>(y + pad) + pad;
+      int x = 0;
+      for (; x + lanes <= grey.cols; x += lanes) {
+        const auto vx = cv::vx_load(px + x), vy = cv::vx_load(py + x);
+        const auto m2 = cv::v_fma(vx, vx, vy * vy);
+        const auto inv =
+            cv::v_select(m2 >= cv::vx_setall_f32(min2), cv::v_invsqrt(m2), cv::vx_setzero_f32());
+        cv::v_store(nx + x, vx * inv);
+        cv::v_store(ny + x, vy * inv);
+      }
+      for (; x < grey.cols; ++x) {
+        const float m2 = px[x] * px[x] + py[x] * py[x];
+        const float inv = m2 >= min2 ? 1.f / std::sqrt(m2) : 0.f;
+        nx[x] = px[x] * inv;
+        ny[x] = py[x] * inv;
+      }
+    }
+  }
+}
+
+// Scores of one (angle, scale) over the window, kept where they beat the best so far. Dense
+// (SIMD over a row of positions) on the first quarter of the points; a position goes on with
+// the rest only while it can still reach the threshold (greediness as in score_pose), which
+// background positions rarely can.
+void score_window(const DirectionField& f, const std::vector<Offset>& offsets, cv::Rect window,
+                  bool ignore_polarity, int pose_index, float threshold, float greediness,
+                  Buffers::Worker& w) {
+  const int width = window.width;
+  const int lanes = cv::v_float32::nlanes;
+  const int padded = (width + lanes - 1) / lanes * lanes;
+  const std::size_t n = offsets.size();
+  const std::size_t dense = greediness > 0 ? std::min(n, std::max<std::size_t>(8, n / 4)) : n;
+  const float nf = static_cast<float>(n), kf = static_cast<float>(dense);
+  w.acc.resize(static_cast<std::size_t>(padded));
+  for (int row = 0; row < window.height; ++row) {
+    const int y = window.y + row;
+    std::fill(w.acc.begin(), w.acc.end(), 0.f);
+    float* acc = w.acc.data();
+    for (std::size_t k = 0; k < dense; ++k) {
+      const auto& o = offsets[k];
+      const float* px = f.at_x(window.x + o.dx, y + o.dy);
+      const float* py = f.at_y(window.x + o.dx, y + o.dy);
+      const cv::v_float32 mx = cv::vx_setall_f32(o.mx), my = cv::vx_setall_f32(o.my);
+      if (ignore_polarity) {
+        // Accumulates |cos| - 2/pi * edge; rescaled by 1 / (1 - 2/pi) below.
+        const cv::v_float32 random = cv::vx_setall_f32(random_abs_cos);
+        for (int i = 0; i < padded; i += lanes) {
+          const auto vx = cv::vx_load(px + i), vy = cv::vx_load(py + i);
+          const auto d = cv::v_fma(mx, vx, my * vy);
+          const auto edge = cv::v_fma(vx, vx, vy * vy);
+          cv::v_store(acc + i, cv::vx_load(acc + i) + cv::v_abs(d) - random * edge);
+        }
+      } else {
+        for (int i = 0; i < padded; i += lanes) {
+          cv::v_store(acc + i, cv::v_fma(mx, cv::vx_load(px + i),
+                                         cv::v_fma(my, cv::vx_load(py + i), cv::vx_load(acc + i))));
+        }
+      }
+    }
+    float* best = w.best_score.data() + static_cast<std::size_t>(row) * width;
+    int* which = w.best_pose.data() + static_cast<std::size_t>(row) * width;
+    const float rescale = ignore_polarity ? 1 / (1 - random_abs_cos) : 1.f;
+    for (int i = 0; i < width; ++i) {
+      const float need = std::max(threshold, best[i]);
+      float sum = acc[i] * rescale;
+      if (dense < n) {
+        // Safe: the rest could add at most 1 each; greedy: the mean so far must hold up.
+        const float safe = need * nf - (nf - kf), greedy = need * kf;
+        if (sum < (1 - greediness) * safe + greediness * greedy) continue;
+        for (std::size_t k = dense; k < n; ++k) {
+          const auto& o = offsets[k];
+          const int x = window.x + i;
+          const float d = o.mx * *f.at_x(x + o.dx, y + o.dy) + o.my * *f.at_y(x + o.dx, y + o.dy);
+          sum += ignore_polarity ? agreement(d, edge_at(f, x + o.dx, y + o.dy), true) : d;
+        }
+      }
+      const float score = sum / nf;
+      if (score > best[i]) {
+        best[i] = score;
+        which[i] = pose_index;
+      }
+    }
+  }
+}
+
+// Exhaustive search on the model's coarsest level: the best (angle, scale) per position,
+// then the local maxima of that map above the threshold.
+void coarse_candidates(const ShapeModel& model, int model_id, const SearchOptions& o,
+                       const cv::Rect& roi, Buffers& b) {
+  const int top = static_cast<int>(model.levels.size()) - 1;
+  const ModelLevel& level = model.levels[static_cast<std::size_t>(top)];
+  const DirectionField& f = b.fields[static_cast<std::size_t>(top)];
+  const double step = level_angle_step(level, o.scale_max);
+  angle_grid(o.angle_start_deg * deg, o.angle_extent_deg * deg, step, b.angles);
+  scale_grid(o.scale_min, o.scale_max, 1.0 / std::max(1.f, level.radius_px), b.scales);
+  const int x0 = std::max(0, static_cast<int>(std::floor(detail::to_level(roi.x, top))) - 1);
+  const int y0 = std::max(0, static_cast<int>(std::floor(detail::to_level(roi.y, top))) - 1);
+  const int x1 = std::min(f.cols - 1, static_cast<int>(std::ceil(detail::to_level(
+                                          static_cast<float>(roi.x + roi.width - 1), top))) +
+                                          1);
+  const int y1 = std::min(f.rows - 1, static_cast<int>(std::ceil(detail::to_level(
+                                          static_cast<float>(roi.y + roi.height - 1), top))) +
+                                          1);
+  const cv::Rect window(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+  const std::size_t area = static_cast<std::size_t>(window.area());
+  const int poses = static_cast<int>(b.angles.size() * b.scales.size());
+  const int threads = std::min(o.threads, poses);
+  b.workers.resize(static_cast<std::size_t>(threads));
+  for (auto& w : b.workers) {
+    w.best_score.assign(area, -1.f);
+    w.best_pose.assign(area, -1);
+  }
+  const bool ignore = o.polarity == Polarity::ignore;
+  const float threshold = static_cast<float>(std::max(0.3, o.min_score - top_level_slack));
+  auto run = [&](int t) {
+    auto& w = b.workers[static_cast<std::size_t>(t)];
+    for (int p = t; p < poses; p += threads) {
+      const auto ai = static_cast<std::size_t>(p) % b.angles.size();
+      const auto si = static_cast<std::size_t>(p) / b.angles.size();
+      make_offsets(level, b.angles[ai], b.scales[si], w.offsets);
+      score_window(f, w.offsets, window, ignore, p, threshold, static_cast<float>(o.greediness), w);
+    }
+  };
+  if (threads == 1) {
+    run(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
+    run(0);
+    for (auto& th : pool) th.join();
+  }
+  b.best_score.swap(b.workers[0].best_score);
+  b.best_pose.swap(b.workers[0].best_pose);
+  for (std::size_t t = 1; t < b.workers.size(); ++t) {
+    for (std::size_t i = 0; i < area; ++i) {
+      if (b.workers[t].best_score[i] > b.best_score[i]) {
+        b.best_score[i] = b.workers[t].best_score[i];
+        b.best_pose[i] = b.workers[t].best_pose[i];
+      }
+    }
+  }
+  const int w = window.width, h = window.height;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const float s = b.best_score[static_cast<std::size_t>(y * w + x)];
+      if (s < threshold) continue;
+      bool peak = true;
+      for (int dy = -1; dy <= 1 && peak; ++dy) {
+        for (int dx = -1; dx <= 1 && peak; ++dx) {
+          if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h) {
+            continue;
+          }
+          const float other = b.best_score[static_cast<std::size_t>((y + dy) * w + x + dx)];
+          // Ties go to the first in scan order.
+          peak = other < s || (other == s && (dy > 0 || (dy == 0 && dx > 0)));
+        }
+      }
+      if (!peak) continue;
+      const int p = b.best_pose[static_cast<std::size_t>(y * w + x)];
+      const auto ai = static_cast<std::size_t>(p) % b.angles.size();
+      const auto si = static_cast<std::size_t>(p) / b.angles.size();
+      b.candidates.push_back({static_cast<double>(window.x + x), static_cast<double>(window.y + y),
+                              b.angles[ai], b.scales[si], s, model_id});
+    }
+  }
+}
+
+// Best pose over a window of positions for one (angle, scale); raises `best` in place.
+void best_in_window(const DirectionField& f, const std::vector<Offset>& offsets, cv::Rect window,
+                    double angle, double scale, bool ignore, float threshold, float greediness,
+                    Pose& best) {
+  for (int y = std::max(0, window.y); y < std::min(f.rows, window.y + window.height); ++y) {
+    for (int x = std::max(0, window.x); x < std::min(f.cols, window.x + window.width); ++x) {
+      const float s = score_pose(f, offsets, x, y, ignore,
+                                 std::max(threshold, static_cast<float>(best.score)), greediness);
+      if (s > best.score) best = {double(x), double(y), angle, scale, s, best.model, {}, 0};
+    }
+  }
+}
+
+// Follows a pose from level+1 to `level`: the pixels it covers plus `reach` around them,
+// angles within one coarse step, then scales within one coarse step at the best angle.
+// Returns false when nothing there reaches the threshold.
+bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o, Pose& pose,
+           Buffers& b) {
+  const ModelLevel& ml = model.levels[static_cast<std::size_t>(level)];
+  const ModelLevel& coarser = model.levels[static_cast<std::size_t>(level + 1)];
+  const DirectionField& f = b.fields[static_cast<std::size_t>(level)];
+  const double step = level_angle_step(ml, o.scale_max);
+  const int k_angle =
+      static_cast<int>(std::ceil(level_angle_step(coarser, o.scale_max) / step - 1e-9));
+  const float threshold = static_cast<float>(std::max(0.3, o.min_score - tracking_slack));
+  const auto greediness = static_cast<float>(o.greediness);
+  const bool ignore = o.polarity == Polarity::ignore;
+  const int cx = static_cast<int>(pose.x) * 2, cy = static_cast<int>(pose.y) * 2;
+  const cv::Rect window(cx - reach, cy - reach, 2 + 2 * reach, 2 + 2 * reach);
+  Pose best = pose;
+  best.score = -1;
+  for (int ka = -k_angle; ka <= k_angle; ++ka) {
+    make_offsets(ml, pose.angle + ka * step, pose.scale, b.offsets);
+    best_in_window(f, b.offsets, window, pose.angle + ka * step, pose.scale, ignore, threshold,
+                   greediness, best);
+  }
+  if (o.scale_max > o.scale_min) {
+    const double scale_step = 1.0 / std::max(1.f, ml.radius_px);
+    const int k_scale =
+        static_cast<int>(std::ceil((1.0 / std::max(1.f, coarser.radius_px)) / scale_step - 1e-9));
+    const Pose at = best;
+    const cv::Rect around(static_cast<int>(at.x) - 1, static_cast<int>(at.y) - 1, 3, 3);
+    for (int ks = -k_scale; ks <= k_scale; ++ks) {
+      const double scale = std::clamp(at.scale + ks * scale_step, o.scale_min, o.scale_max);
+      if (ks == 0 || scale == at.scale) continue;
+      make_offsets(ml, at.angle, scale, b.offsets);
+      best_in_window(f, b.offsets, around, at.angle, scale, ignore, threshold, greediness, best);
+    }
+  }
+  if (best.score < threshold) return false;
+  pose = best;
+  return true;
+}
+
+// Mean direction agreement at a sub-pixel pose, from the full-resolution gradients.
+double fine_score(const ModelLevel& ml, const cv::Mat& gx, const cv::Mat& gy, float min_contrast,
+                  double x0, double y0, const cv::Matx22d& a, bool ignore) {
+  const cv::Matx22d normal_map = a.inv().t();
+  double sum = 0;
+  for (std::size_t i = 0; i < ml.points.size(); ++i) {
+    const cv::Vec2d q = a * cv::Vec2d(ml.points[i].x, ml.points[i].y);
+    cv::Vec2d n = normal_map * cv::Vec2d(ml.directions[i].x, ml.directions[i].y);
+    n /= cv::norm(n);
+    const float x = static_cast<float>(x0 + q[0]), y = static_cast<float>(y0 + q[1]);
+    const double g_x = detail::sample_bilinear(gx, x, y), g_y = detail::sample_bilinear(gy, x, y);
+    const double magnitude = std::hypot(g_x, g_y);
+    if (magnitude < min_contrast || magnitude == 0) continue;
+    sum += agreement(static_cast<float>((n[0] * g_x + n[1] * g_y) / magnitude), 1.f, ignore);
+  }
+  return sum / static_cast<double>(ml.points.size());
+}
+
+enum class Fit { rigid, similarity, affine };
+
+// Least-squares refinement on one level's edges: each model point is moved along its normal
+// to the strongest edge of the same direction nearby, and the pose is fitted to these
+// point-to-line distances (rigid: x, y, angle; similarity: and scale; affine: x, y and the
+// 2x2 map, a plane seen tilted). Returns the parameters' covariance in `covariance`.
+bool refine_on_level(const ModelLevel& ml, const cv::Mat& gx, const cv::Mat& gy, Fit fit,
+                     bool ignore, float min_contrast, Pose& pose, cv::Matx66d& covariance,
+                     int& params) {
+  params = fit == Fit::rigid ? 3 : (fit == Fit::similarity ? 4 : 6);
+  double sigma = 1.0;
+  cv::Matx66d normal;
+  double rss = 0;
+  int used = 0;
+  for (int iteration = 0; iteration < 8; ++iteration) {
+    const int reach = iteration == 0 ? 3 : 2;
+    const double c = std::cos(pose.angle), s = std::sin(pose.angle);
+    const cv::Matx22d a = fit == Fit::affine ? pose.affine : cv::Matx22d(c, -s, s, c) * pose.scale;
+    // Normals follow the inverse transpose of the map.
+    const cv::Matx22d normal_map = a.inv().t();
+    normal = cv::Matx66d::zeros();
+    cv::Vec6d rhs;
+    rss = 0;
+    used = 0;
+    for (std::size_t i = 0; i < ml.points.size(); ++i) {
+      const cv::Vec2d p(ml.points[i].x, ml.points[i].y);
+      const cv::Vec2d q = cv::Vec2d(pose.x, pose.y) + a * p;
+      cv::Vec2d n = normal_map * cv::Vec2d(ml.directions[i].x, ml.directions[i].y);
+      n /= cv::norm(n);
+      const float nx = static_cast<float>(n[0]), ny = static_cast<float>(n[1]);
+      float values[7];
+      int best = -1;
+      for (int t = -reach; t <= reach; ++t) {
+        const float x = static_cast<float>(q[0]) + t * nx, y = static_cast<float>(q[1]) + t * ny;
+        float v = nx * detail::sample_bilinear(gx, x, y) + ny * detail::sample_bilinear(gy, x, y);
+        if (ignore) v = std::abs(v);
+        values[t + reach] = v;
+        if (best < 0 || v > values[best]) best = t + reach;
+      }
+      if (best == 0 || best == 2 * reach || values[best] < min_contrast) continue;
+      const double t =
+          best - reach + detail::parabola_peak(values[best - 1], values[best], values[best + 1]);
+      // The edge found must run the model's way: a strong edge across the normal projects a
+      // large gradient too, and belongs to something else.
+      const auto ex = static_cast<float>(q[0] + t * n[0]), ey = static_cast<float>(q[1] + t * n[1]);
+      const double egx = detail::sample_bilinear(gx, ex, ey),
+                   egy = detail::sample_bilinear(gy, ex, ey);
+      if (std::abs(n[0] * egx + n[1] * egy) < min_edge_agreement * std::hypot(egx, egy)) continue;
+      if (iteration > 0 && std::abs(t) > 3 * sigma) continue;
+      cv::Vec6d j;
+      if (fit == Fit::affine) {
+        j = cv::Vec6d(n[0], n[1], n[0] * p[0], n[0] * p[1], n[1] * p[0], n[1] * p[1]);
+      } else {
+        // d(q)/d(angle) = scale * R' p, d(q)/d(scale) = R p.
+        const double rx = c * p[0] - s * p[1], ry = s * p[0] + c * p[1];
+        j = cv::Vec6d(n[0], n[1], pose.scale * (-n[0] * ry + n[1] * rx), n[0] * rx + n[1] * ry, 0,
+                      0);
+      }
+      for (int r = 0; r < params; ++r) {
+        rhs[r] += j[r] * t;
+        for (int k = 0; k < params; ++k) normal(r, k) += j[r] * j[k];
+      }
+      rss += t * t;
+      ++used;
+    }
+    if (used < 2 * params + 2) return false;
+    for (int r = params; r < 6; ++r) normal(r, r) = 1;
+    const cv::Vec6d delta = normal.solve(rhs, cv::DECOMP_CHOLESKY);
+    for (int r = 0; r < 6; ++r) {
+      if (!std::isfinite(delta[r])) return false;
+    }
+    pose.x += delta[0];
+    pose.y += delta[1];
+    if (fit == Fit::affine) {
+      pose.affine += cv::Matx22d(delta[2], delta[3], delta[4], delta[5]);
+    } else {
+      pose.angle += delta[2];
+      if (fit == Fit::similarity) pose.scale += delta[3];
+    }
+    sigma = std::max(0.25, std::sqrt(rss / used));
+    if (std::abs(delta[0]) + std::abs(delta[1]) < 1e-3 &&
+        std::abs(delta[2]) + std::abs(delta[3]) + std::abs(delta[4]) + std::abs(delta[5]) < 1e-5) {
+      break;
+    }
+  }
+  const double variance = std::max(1e-8, rss / std::max(1, used - params));
+  covariance = normal.inv(cv::DECOMP_CHOLESKY) * variance;
+  for (int r = params; r < 6; ++r) covariance(r, r) = 0;
+  return true;
+}
+
+// Refines a pose tracked down to `from_level` on that level and every finer one, and fills
+// the match's pose, tilt and standard errors. False when the fit fails or leaves the range.
+bool refine(const ShapeModel& model, int from_level, const SearchOptions& o, const Buffers& b,
+            Pose& pose, Match& out) {
+  const bool ignore = o.polarity == Polarity::ignore;
+  const float min_contrast = min_contrast_of(model, o);
+  const bool tilted = o.max_tilt_deg > 0;
+  const Fit fit = tilted ? Fit::affine : (o.scale_max > o.scale_min ? Fit::similarity : Fit::rigid);
+  cv::Matx66d cov;
+  int params = 0;
+  // Fit on every level from the one tracked to down to full resolution: the capture range
+  // of the fit (a few pixels) is larger on coarser levels.
+  for (int level = from_level; level >= 0; --level) {
+    // Untilted, a pose from level 1 is within full-resolution reach: fit there only.
+    const auto l = static_cast<std::size_t>(level);
+    if (tilted && level == from_level) {
+      // The affine map has two more degrees of freedom to go astray with: settle the pose
+      // as a similarity first.
+      if (!refine_on_level(model.levels[l], b.gx[l], b.gy[l], Fit::similarity, ignore, min_contrast,
+                           pose, cov, params)) {
+        return false;
+      }
+      const double c = std::cos(pose.angle), s = std::sin(pose.angle);
+      pose.affine = cv::Matx22d(c, -s, s, c) * pose.scale;
+    }
+    if ((tilted || level == 0) && !refine_on_level(model.levels[l], b.gx[l], b.gy[l], fit, ignore,
+                                                   min_contrast, pose, cov, params)) {
+      return false;
+    }
+    // A pose that fits no better than this on a coarse level will not pass at the end.
+    if (tilted && level > 0 &&
+        fine_score(model.levels[l], b.gx[l], b.gy[l], min_contrast, pose.x, pose.y, pose.affine,
+                   ignore) < o.min_score - tracking_slack) {
+      return false;
+    }
+    if (level > 0) {
+      pose.x = detail::from_level(static_cast<float>(pose.x), 1);
+      pose.y = detail::from_level(static_cast<float>(pose.y), 1);
+    }
+  }
+  // (x, y, angle, scale) and their covariance, from the fitted parameters.
+  cv::Matx<double, 4, 6> jacobian = cv::Matx<double, 4, 6>::zeros();
+  jacobian(0, 0) = jacobian(1, 1) = 1;
+  if (tilted) {
+    if (cv::determinant(pose.affine) <= 0) return false;
+    // The angle is the model x axis' direction in the image; the scale is the plane's own,
+    // the larger singular value (the smaller one is foreshortened by the tilt).
+    const double a = pose.affine(0, 0), c = pose.affine(1, 0), r2 = a * a + c * c;
+    pose.angle = std::atan2(c, a);
+    jacobian(2, 2) = -c / r2;
+    jacobian(2, 4) = a / r2;
+    cv::Matx22d u, vt;
+    cv::Vec2d w;
+    cv::SVD::compute(pose.affine, w, u, vt);
+    pose.scale = w[0];
+    // d(w0) = u0^T d(A) v0.
+    jacobian(3, 2) = u(0, 0) * vt(0, 0);
+    jacobian(3, 3) = u(0, 0) * vt(0, 1);
+    jacobian(3, 4) = u(1, 0) * vt(0, 0);
+    jacobian(3, 5) = u(1, 0) * vt(0, 1);
+    const double tilt = std::acos(std::clamp(w[1] / w[0], 0.0, 1.0));
+    if (tilt > o.max_tilt_deg * deg) return false;
+    out.tilt_deg = tilt / deg;
+    out.transform = pose.affine;
+  } else {
+    jacobian(2, 2) = jacobian(3, 3) = 1;
+    const double c = std::cos(pose.angle), s = std::sin(pose.angle);
+    out.transform = cv::Matx22d(c, -s, s, c) * pose.scale;
+  }
+  if (pose.scale < o.scale_min * (1 - 0.02) || pose.scale > o.scale_max * (1 + 0.02)) return false;
+  out.covariance = jacobian * cov * jacobian.t();
+  out.sigma_x_px = std::sqrt(out.covariance(0, 0));
+  out.sigma_y_px = std::sqrt(out.covariance(1, 1));
+  out.sigma_angle_deg = std::sqrt(out.covariance(2, 2)) / deg;
+  out.sigma_scale = std::sqrt(out.covariance(3, 3));
+  return true;
+}
+
+// Overlap of a match with the ones kept before it: the fraction of its edge points lying on
+// edges they already explain (within about a pixel). Two parts overlapping in the image share
+// few edges; a second match on one part shares most of them.
+double shared_edges(const std::vector<cv::Point2f>& points, const cv::Mat& explained) {
+  if (points.empty()) return 0;
+  int shared = 0;
+  for (const auto& p : points) {
+    const int x = static_cast<int>(std::lround(p.x)), y = static_cast<int>(std::lround(p.y));
+    if (x >= 0 && y >= 0 && x < explained.cols && y < explained.rows &&
+        explained.at<std::uint8_t>(y, x)) {
+      ++shared;
+    }
+  }
+  return static_cast<double>(shared) / static_cast<double>(points.size());
+}
+
+void explain(const std::vector<cv::Point2f>& points, cv::Mat& explained) {
+  for (const auto& p : points) {
+    const int x = static_cast<int>(std::lround(p.x)), y = static_cast<int>(std::lround(p.y));
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (x + dx >= 0 && y + dy >= 0 && x + dx < explained.cols && y + dy < explained.rows) {
+          explained.at<std::uint8_t>(y + dy, x + dx) = 1;
+        }
+      }
+    }
+  }
+}
+
+// The angle as start + [0, 360): a match refined past the end of a partial range lies
+// outside it (and is dropped by the caller).
+double wrap_angle_deg(double angle_deg, const SearchOptions& o) {
+  double a = std::fmod(angle_deg - o.angle_start_deg, 360.0);
+  if (a < 0) a += 360;
+  return o.angle_start_deg + a;
+}
+
+}  // namespace
+
+std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<ShapeModel>& models,
+                                      const SearchOptions& options) {
+  validate(image, models, options);
+  Buffers& b = *buffers_;
+  prepare(image, models, options, b);
+  const cv::Rect roi = options.roi.empty() ? cv::Rect(0, 0, image.cols, image.rows) : options.roi;
+
+  b.candidates.clear();
+  for (std::size_t m = 0; m < models.size(); ++m) {
+    coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
+  }
+  std::sort(b.candidates.begin(), b.candidates.end(),
+            [](const Pose& a, const Pose& c) { return a.score > c.score; });
+  if (b.candidates.size() > max_candidates) b.candidates.resize(max_candidates);
+
+  b.tracked.clear();
+  for (Pose pose : b.candidates) {
+    const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
+    bool alive = true;
+    // The coarsest level localises least well: the first step down looks further around.
+    // Tilted, the rigid model fits coarse levels only: the least-squares fit takes over on the
+    // finest level of radius <= max_rigid_radius_px.
+    const int top = static_cast<int>(model.levels.size()) - 1;
+    int last = std::min(1, top);
+    if (options.max_tilt_deg > 0) {
+      while (last < top &&
+             model.levels[static_cast<std::size_t>(last)].radius_px > max_rigid_radius_px)
+        ++last;
+    }
+    for (int level = top - 1; level >= last && alive; --level) {
+      alive = track(model, level, level == top - 1 ? 2 : 1, options, pose, b);
+    }
+    pose.level = last;
+    if (alive) b.tracked.push_back(pose);
+  }
+
+  // Several coarse candidates often converge on one part: refine each pose once.
+  std::sort(b.tracked.begin(), b.tracked.end(),
+            [](const Pose& a, const Pose& c) { return a.score > c.score; });
+  b.refined.clear();
+  for (const Pose& pose : b.tracked) {
+    const bool repeated = std::any_of(b.refined.begin(), b.refined.end(), [&](const Pose& p) {
+      return p.model == pose.model && p.level == pose.level && std::abs(p.x - pose.x) <= 1 &&
+             std::abs(p.y - pose.y) <= 1 &&
+             std::abs(std::remainder(p.angle - pose.angle, 2 * CV_PI)) <= 2 * deg &&
+             std::abs(p.scale - pose.scale) <= 0.02;
+    });
+    if (!repeated) b.refined.push_back(pose);
+  }
+
+  const bool ignore = options.polarity == Polarity::ignore;
+  std::vector<Match> found;
+  for (Pose pose : b.refined) {
+    const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
+    Match m;
+    if (!refine(model, pose.level, options, b, pose, m)) continue;
+    pose.score = fine_score(model.levels.front(), b.gx[0], b.gy[0], min_contrast_of(model, options),
+                            pose.x, pose.y, m.transform, ignore);
+    if (pose.score < options.min_score) continue;
+    if (!roi.contains(cv::Point2d(pose.x, pose.y))) continue;
+    m.x_px = pose.x;
+    m.y_px = pose.y;
+    m.angle_deg = wrap_angle_deg(pose.angle / deg, options);
+    if (m.angle_deg >= options.angle_start_deg + options.angle_extent_deg) continue;
+    m.scale = pose.scale;
+    m.score = pose.score;
+    m.model_id = pose.model;
+    found.push_back(m);
+  }
+  std::sort(found.begin(), found.end(),
+            [](const Match& a, const Match& c) { return a.score > c.score; });
+
+  std::vector<Match> kept;
+  b.explained.create(image.size(), CV_8UC1);
+  b.explained.setTo(0);
+  for (const Match& m : found) {
+    const auto points = model_points_at(models[static_cast<std::size_t>(m.model_id)], m);
+    if (shared_edges(points, b.explained) > options.max_overlap) continue;
+    kept.push_back(m);
+    explain(points, b.explained);
+    if (options.num_matches > 0 && static_cast<int>(kept.size()) == options.num_matches) break;
+  }
+  return kept;
+}
+
+std::vector<Match> find_shape_models(const cv::Mat& image, const std::vector<ShapeModel>& models,
+                                     const SearchOptions& options) {
+  ShapeMatcher matcher;
+  return matcher.find(image, models, options);
+}
+
+}  // namespace binpick::vision
