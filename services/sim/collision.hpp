@@ -2,10 +2,9 @@
 // for the gripper and the forearm, checked with FCL against the bin and the parts at every
 // controller step while the robot moves.
 //
-// Proxies, in the flange frame (z out of the flange, towards the tool): the forearm is a box
-// behind the flange (negative z); the gripper a box in front of it that ends `finger_length`
-// before the TCP. The fingers themselves are left out on purpose: they close around the part
-// being grasped and would always touch it.
+// The proxies and the obstacles are common/collision's (binpick/collision/collision.hpp), which
+// the grasp planner checks too: the gripper box ends `finger_length` before the TCP and the
+// jaws are left out, because they close around the part being grasped and would always touch it.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -14,17 +13,16 @@
 #include <string>
 #include <vector>
 
+#include "binpick/collision/collision.hpp"
 #include "binpick/sim/part.hpp"
 #include "binpick/sim/pile.hpp"
 #include "world.hpp"
 
 namespace binpick::sim {
 
-struct CollisionConfig {
-  Eigen::Vector3d gripper_size{0.06, 0.03, 0.12};  // m, full sizes
-  double finger_length = 0.06;                     // m before the TCP, not modelled
-  Eigen::Vector3d forearm_size{0.08, 0.08, 0.30};  // m, from the flange backwards
-};
+// The gripper's sizes; its tool_offset is ignored here: the monitor takes the world's
+// (WorldConfig::tool_offset), which is where the sim grasps.
+using CollisionConfig = collision::GripperModel;
 
 class CollisionMonitor {
  public:
@@ -39,7 +37,6 @@ class CollisionMonitor {
  private:
   struct Geometry;
   const SimWorld& world_;
-  CollisionConfig config_;
   std::unique_ptr<Geometry> geometry_;
 };
 
