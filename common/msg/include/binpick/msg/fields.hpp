@@ -14,7 +14,8 @@
 #define BINPICK_FIELDS_CaptureRequest(F) F(header) F(purpose) F(hint)
 #define BINPICK_FIELDS_Image(F) F(width) F(height) F(step) F(encoding) F(data)
 #define BINPICK_FIELDS_StereoFrame(F) \
-  F(header) F(purpose) F(hint) F(flange_pose) F(capture_stamp_ns) F(left) F(right)
+  F(header)                           \
+  F(purpose) F(hint) F(flange_pose) F(capture_stamp_ns) F(left) F(right) F(status) F(reason)
 #define BINPICK_FIELDS_Candidate(F) \
   F(id) F(part) F(model_id) F(image_px) F(angle) F(scale) F(score) F(position)
 #define BINPICK_FIELDS_Candidates(F) F(header) F(status) F(reason) F(items)

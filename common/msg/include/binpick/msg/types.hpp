@@ -83,6 +83,8 @@ struct StereoFrame {
   std::int64_t capture_stamp_ns = 0;
   Image left;
   Image right;
+  Status status = Status::ok;  // not ok: no images, `reason` says why
+  std::string reason;
   bool operator==(const StereoFrame&) const = default;
 };
 

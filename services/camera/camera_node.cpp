@@ -1,0 +1,116 @@
+#include "camera_node.hpp"
+
+#include <chrono>
+
+#include "binpick/geometry/pose.hpp"
+#include "binpick/log/log.hpp"
+
+namespace binpick::camera {
+namespace {
+
+msg::Image to_image(const cv::Mat& grey) {
+  msg::Image image;
+  if (grey.empty()) return image;  // 0 x 0: not taken
+  image.width = static_cast<std::uint32_t>(grey.cols);
+  image.height = static_cast<std::uint32_t>(grey.rows);
+  image.step = image.width;
+  image.encoding = msg::ImageEncoding::mono8;
+  image.data.resize(static_cast<std::size_t>(grey.cols) * grey.rows);
+  for (int r = 0; r < grey.rows; ++r) {
+    std::copy_n(grey.ptr<std::uint8_t>(r), grey.cols, image.data.data() + r * image.step);
+  }
+  return image;
+}
+
+}  // namespace
+
+std::optional<std::string> state_problem(const std::optional<msg::RobotState>& state,
+                                         std::int64_t now_ns, std::chrono::nanoseconds max_age) {
+  if (!state) return "no RobotState from the robot gateway yet";
+  if (!state->connected) return "the robot gateway has no controller link: " + state->fault_reason;
+  if (state->moving) return "the robot is moving";
+  const auto age = std::chrono::nanoseconds(now_ns - state->header.stamp_ns);
+  if (age > max_age) {
+    return "the latest RobotState is " +
+           std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(age).count()) +
+           " ms old";
+  }
+  return std::nullopt;
+}
+
+CameraNode::CameraNode(service::Runtime& runtime, std::unique_ptr<Backend> backend,
+                       const NodeSettings& settings)
+    : runtime_(runtime),
+      backend_(std::move(backend)),
+      settings_(settings),
+      frames_out_(runtime.participant(), bus::topics::stereo_frame),
+      robot_in_(runtime.participant(), bus::topics::robot_state,
+                {.on_data =
+                     [this](const msg::RobotState& s) {
+                       if (s.cell_id != runtime_.cell_id()) return;
+                       const std::lock_guard lock(mutex_);
+                       robot_ = s;
+                     }}),
+      requests_in_(runtime.participant(), bus::topics::capture_request,
+                   {.on_data = [this](const msg::CaptureRequest& r) { on_request(r); }}) {}
+
+void CameraNode::on_request(const msg::CaptureRequest& request) {
+  if (request.header.cell_id != runtime_.cell_id()) return;  // another cell's camera answers
+  const auto id = request.header.request_id;
+  for (const auto& f : replies_) {
+    if (f.header.request_id == id) {
+      frames_out_.write(f);
+      return;
+    }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto frame = capture(request);
+  const auto ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0);
+  if (frame.status == msg::Status::ok) {
+    BINPICK_LOG(debug, id) << "captured " << frame.left.width << "x" << frame.left.height
+                           << (frame.right.width ? " stereo" : " left") << " in " << ms.count()
+                           << " ms";
+  } else {
+    BINPICK_LOG(warn, id) << "capture failed: " << frame.reason;
+  }
+  if (!frames_out_.write(frame)) {
+    BINPICK_LOG(error, id) << "StereoFrame not written";
+  }
+  // Failures are not remembered: the same request may succeed once the robot is ready.
+  if (frame.status == msg::Status::ok) {
+    replies_.push_back(std::move(frame));
+    if (replies_.size() > settings_.remembered_frames) replies_.pop_front();
+  }
+}
+
+msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
+  msg::StereoFrame frame;
+  frame.header = runtime_.header(request.header.request_id);
+  frame.purpose = request.purpose;
+  frame.hint = request.hint;
+  std::optional<msg::RobotState> robot;
+  {
+    const std::lock_guard lock(mutex_);
+    robot = robot_;
+  }
+  frame.capture_stamp_ns = service::now_ns();
+  if (const auto problem = state_problem(robot, frame.capture_stamp_ns, settings_.max_state_age)) {
+    frame.status = msg::Status::failed;
+    frame.reason = *problem;
+    return frame;
+  }
+  frame.flange_pose = robot->flange_pose;
+  const bool stereo = request.purpose != msg::CapturePurpose::overview;
+  try {
+    const auto images =
+        backend_->capture(geometry::from_msg(frame.flange_pose), stereo, request.header.request_id);
+    frame.left = to_image(images.left);
+    frame.right = to_image(images.right);
+  } catch (const CaptureError& e) {
+    frame.status = msg::Status::failed;
+    frame.reason = e.what();
+  }
+  return frame;
+}
+
+}  // namespace binpick::camera

@@ -1,0 +1,51 @@
+// binpick-camera on the bus: CaptureRequest in, StereoFrame out (left only for an overview),
+// stamped with the flange pose of the latest RobotState at the capture instant (the robot
+// gateway's; never sim/World's). A repeated request id gets the same frame again (DESIGN §6).
+#pragma once
+
+#include <chrono>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "backend.hpp"
+#include "binpick/bus/bus.hpp"
+#include "binpick/service/service.hpp"
+
+namespace binpick::camera {
+
+struct NodeSettings {
+  // A RobotState older than this is not the robot's pose now: the capture fails.
+  std::chrono::milliseconds max_state_age{500};
+  std::size_t remembered_frames = 4;  // replies kept for repeated request ids
+};
+
+// Why no frame can be taken with this robot state, or nullopt.
+std::optional<std::string> state_problem(const std::optional<msg::RobotState>& state,
+                                         std::int64_t now_ns, std::chrono::nanoseconds max_age);
+
+class CameraNode : public service::Node {
+ public:
+  CameraNode(service::Runtime& runtime, std::unique_ptr<Backend> backend,
+             const NodeSettings& settings = {});
+
+ private:
+  void on_request(const msg::CaptureRequest& request);
+  msg::StereoFrame capture(const msg::CaptureRequest& request);
+
+  service::Runtime& runtime_;
+  std::unique_ptr<Backend> backend_;
+  NodeSettings settings_;
+  bus::Publisher<msg::StereoFrame> frames_out_;
+  std::deque<msg::StereoFrame> replies_;  // the request thread's own
+
+  std::mutex mutex_;
+  std::optional<msg::RobotState> robot_;
+  std::int64_t robot_received_ns_ = 0;
+  bus::Subscriber<msg::RobotState> robot_in_;
+  bus::Subscriber<msg::CaptureRequest> requests_in_;  // last: its thread uses everything above
+};
+
+}  // namespace binpick::camera

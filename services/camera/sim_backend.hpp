@@ -1,0 +1,43 @@
+// The simulation twin's camera: renders the latest sim/World (the only production-side reader
+// of sim/*, DESIGN §2) with common/render, from the flange pose it is given (RobotState's,
+// never sim/World's). The cameras sit where the cell's true rig puts them: the nominal rig of
+// config/cell.yaml perturbed by the twin's seed, as binpick-sim and `binpick sim render` do.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "backend.hpp"
+#include "binpick/bus/bus.hpp"
+#include "binpick/cell/cell_config.hpp"
+#include "binpick/render/renderer.hpp"
+#include "binpick/sim/part.hpp"
+
+namespace binpick::camera {
+
+class SimBackend : public Backend {
+ public:
+  SimBackend(bus::Participant& participant, const cell::CellConfig& cell);
+  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed) override;
+
+ private:
+  const sim::PartModel& model(const std::string& part);
+
+  cell::CellConfig cell_;
+  geometry::StereoRig rig_;  // the true one
+  std::vector<sim::Mesh> bin_meshes_;
+  std::vector<render::MeshInstance> bin_instances_;
+  std::map<std::string, sim::PartModel> models_;
+  // Made on the capturing thread: an OSMesa context is current on the thread that renders.
+  std::unique_ptr<render::Renderer> renderer_;
+
+  std::mutex mutex_;
+  std::optional<msg::sim::World> world_;
+  bus::Subscriber<msg::sim::World> world_in_;  // last: its callback uses the members above
+};
+
+}  // namespace binpick::camera

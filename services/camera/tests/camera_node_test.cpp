@@ -1,0 +1,148 @@
+// The camera node over the real bus with fake peers: a fake robot gateway (RobotState) and a
+// fake sequencer (CaptureRequest), the files backend replaying pairs written here.
+#include "camera_node.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
+
+#include "binpick/testing/env.hpp"
+#include "binpick/testing/temp_dir.hpp"
+#include "files_backend.hpp"
+
+using namespace binpick;
+using namespace std::chrono_literals;
+
+namespace {
+
+msg::RobotState robot_at(double x, bool moving = false) {
+  msg::RobotState s;
+  s.cell_id = "cell-1";
+  s.instance = "robot-gateway-1";
+  s.header = {.cell_id = "cell-1", .source = "fake-gateway", .stamp_ns = service::now_ns()};
+  s.connected = true;
+  s.moving = moving;
+  s.flange_pose.position = {x, 0.0123456789, 1.4};
+  s.flange_pose.orientation = {1, 0, 0, 0};
+  return s;
+}
+
+cv::Mat pattern(int seed) {
+  cv::Mat m(48, 64, CV_8UC1);
+  for (int r = 0; r < m.rows; ++r) {
+    for (int c = 0; c < m.cols; ++c)
+      m.at<std::uint8_t>(r, c) = static_cast<std::uint8_t>(r * seed + c);
+  }
+  return m;
+}
+
+bool same(const msg::Image& image, const cv::Mat& expected) {
+  return image.width == static_cast<std::uint32_t>(expected.cols) &&
+         image.height == static_cast<std::uint32_t>(expected.rows) &&
+         std::equal(image.data.begin(), image.data.end(), expected.datastart);
+}
+
+TEST(StateProblem, NoStateNoLinkMovingOrStaleStateIsNoCapture) {
+  const auto now = service::now_ns();
+  EXPECT_TRUE(camera::state_problem(std::nullopt, now, 500ms));
+  auto s = robot_at(0.5);
+  EXPECT_FALSE(camera::state_problem(s, now, 500ms));
+  EXPECT_TRUE(camera::state_problem(robot_at(0.5, true), now, 500ms));
+  s.connected = false;
+  EXPECT_TRUE(camera::state_problem(s, now, 500ms));
+  EXPECT_TRUE(camera::state_problem(robot_at(0.5), now + 2'000'000'000, 500ms));
+}
+
+TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
+  const testkit::TempDir dir;
+  cv::imwrite(dir.path() + "/000_left.png", pattern(1));
+  cv::imwrite(dir.path() + "/000_right.png", pattern(2));
+  cv::imwrite(dir.path() + "/001_left.png", pattern(3));
+  cv::imwrite(dir.path() + "/001_right.png", pattern(4));
+
+  const int domain = testkit::next_domain();
+  service::CommonOptions options;
+  options.domain = domain;
+  service::Runtime runtime(
+      {.program = "binpick-camera", .service = "camera", .version = "t"}, options,
+      cell::load_cell_config(testkit::source_dir() + "/config/cell.yaml"), testkit::qos_config());
+  ASSERT_EQ(runtime.cell_id(), "cell-1");
+  camera::CameraNode node(
+      runtime, std::make_unique<camera::FilesBackend>(camera::find_stereo_pairs(dir.path())));
+
+  bus::Participant peer({.domain_id = domain, .name = "peers", .qos = testkit::qos_config()});
+  bus::Publisher<msg::RobotState> gateway(peer, bus::topics::robot_state);
+  bus::Publisher<msg::CaptureRequest> sequencer(peer, bus::topics::capture_request);
+  bus::Subscriber<msg::StereoFrame> frames(peer, bus::topics::stereo_frame);
+  ASSERT_TRUE(frames.wait_for_matched(1, 10s));
+  // Requests are volatile: one written before the camera's reader matched is lost.
+  for (auto deadline = std::chrono::steady_clock::now() + 10s;
+       (sequencer.matched() < 1 || gateway.matched() < 1) &&
+       std::chrono::steady_clock::now() < deadline;) {
+    std::this_thread::sleep_for(10ms);
+  }
+
+  auto request = [&](std::uint64_t id, msg::CapturePurpose purpose) {
+    msg::CaptureRequest r;
+    r.header = {.cell_id = "cell-1", .source = "fake-sequencer", .request_id = id};
+    r.purpose = purpose;
+    r.hint.candidate_id = 7;
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    auto resend = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() < deadline) {
+      // Resent as the sequencer does (same id): a request racing discovery may be lost.
+      if (std::chrono::steady_clock::now() >= resend) {
+        EXPECT_TRUE(sequencer.write(r));
+        resend += 500ms;
+      }
+      frames.wait_for_data(50ms);
+      for (auto& f : frames.take()) {
+        if (f.header.request_id == id) return f;
+      }
+    }
+    ADD_FAILURE() << "no frame for request " << id;
+    return msg::StereoFrame{};
+  };
+
+  // No robot pose yet: a failure with its reason, and no images.
+  auto failed = request(1, msg::CapturePurpose::overview);
+  EXPECT_EQ(failed.status, msg::Status::failed);
+  EXPECT_NE(failed.reason.find("RobotState"), std::string::npos) << failed.reason;
+  EXPECT_EQ(failed.left.width, 0u);
+
+  const auto state = robot_at(0.61);
+  ASSERT_TRUE(gateway.write(state));
+  msg::StereoFrame overview;
+  overview.status = msg::Status::failed;
+  for (int i = 0; i < 100 && overview.status != msg::Status::ok; ++i) {
+    overview = request(2, msg::CapturePurpose::overview);  // a failure is not remembered
+  }
+  ASSERT_EQ(overview.status, msg::Status::ok) << overview.reason;
+  EXPECT_EQ(overview.flange_pose, state.flange_pose);
+  EXPECT_EQ(overview.hint.candidate_id, 7u);
+  EXPECT_EQ(overview.header.source, "camera-1");
+  EXPECT_TRUE(same(overview.left, pattern(1)));
+  EXPECT_EQ(overview.right.width, 0u) << "an overview has the left image only";
+
+  const auto fine = request(3, msg::CapturePurpose::fine);
+  ASSERT_EQ(fine.status, msg::Status::ok) << fine.reason;
+  EXPECT_TRUE(same(fine.left, pattern(3)));
+  EXPECT_TRUE(same(fine.right, pattern(4)));
+
+  // The same request id again: the same frame, not a new capture.
+  const auto again = request(2, msg::CapturePurpose::overview);
+  EXPECT_EQ(again.capture_stamp_ns, overview.capture_stamp_ns);
+  EXPECT_TRUE(same(again.left, pattern(1)));
+
+  ASSERT_TRUE(gateway.write(robot_at(0.7, true)));
+  msg::StereoFrame moving;
+  for (int i = 0; i < 100 && moving.reason.find("moving") == std::string::npos; ++i) {
+    moving = request(4 + i, msg::CapturePurpose::fine);
+  }
+  EXPECT_EQ(moving.status, msg::Status::failed);
+  EXPECT_NE(moving.reason.find("moving"), std::string::npos) << moving.reason;
+}
+
+}  // namespace
