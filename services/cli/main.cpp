@@ -1,17 +1,24 @@
 // binpick: the cell's tool. Verbs arrive with their issues; this build has:
 //   binpick bench transport [--samples N] [--sizes B,B,...] [--domain D] [--qos FILE] [--json FILE]
-//   binpick sim render [--part NAME] [--parts N] [--seed S] [--pose overview] --out DIR ...
+//   binpick sim render [--part NAME] [--parts N] [--seed S] [--pose overview|JSON] --out DIR ...
+//   binpick bench detector [--scenes N] [--seed S] [--threads T] [--json FILE] ...
+//   binpick register pattern --image F --roi x,y,w,h [--mask F] --out MODEL [--name N] ...
+//   binpick match --model MODEL[,MODEL...] --image F [--json FILE] [--draw FILE.png] ...
+//   binpick calibrate camera|stereo|hand-eye ... --board COLSxROWS --square MM --out FILE.yaml
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "bench_detector.hpp"
 #include "bench_transport.hpp"
 #include "binpick/bus/bus.hpp"
 #include "binpick/config/args.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/log/log.hpp"
+#include "calibrate_verbs.hpp"
+#include "pattern_verbs.hpp"
 #include "sim_render.hpp"
 
 namespace {
@@ -23,20 +30,93 @@ verbs:
                     samples for every pairing of the built DDS flavours (fastdds, cyclonedds),
                     with the shipped QoS; the other flavour's binpick is found under build/
 
+  bench detector    the pattern matcher (gpm) against OpenCV's GeneralizedHoughGuil and a
+                    rotated matchTemplate bank on seeded bin scenes of the reference cell
+                    (wheel hub, brake disc, connecting rod): recall, precision, position and
+                    angle RMS, median ms per image; and gpm's precision on the planar set
+
   sim render        a seeded pile of parts in the cell's bin, rendered by the simulated
                     stereo camera: left.png, right.png, depth_left.png, ids_left.png and
                     truth.json (poses, cameras, feature visibility, timings) in --out DIR
+
+  register pattern  trains a shape model (edge points and directions on pyramid levels) on
+                    a region of an image and saves it as a versioned model file
+
+  calibrate camera  one camera's intrinsics and distortion from chessboard images
+  calibrate stereo  both cameras and their extrinsics from chessboard image pairs
+  calibrate hand-eye  the camera's pose in the flange from chessboard images and the
+                    robot's flange poses (AX = XB, then reprojection-error refinement)
+
+  match             finds saved models in an image: one line per match (model, x, y, angle,
+                    scale, score, standard errors), the best model per location wins
 
 options of sim render:
   --part NAME       a part of config/parts/ (default wheel_hub) or a .yaml file
   --parts N         parts in the pile (default 20)
   --seed S          pile seed (default 1)
-  --pose overview   camera pose (only the overview pose yet)
+  --pose P          left camera pose: overview (default), or JSON inline or in a file,
+                    {"xyz": [x, y, z], "rpy_deg": [rx, ry, rz]} or truth.json's
+                    {"position": [...], "orientation": [qx, qy, qz, qw]}; metres, base
+                    frame, R = Rz Ry Rx; overview is commanded through the nominal hand-eye,
+                    a JSON pose is where the true camera is
   --out DIR         where the images and truth.json go (required)
   --size WxH        render at another size, intrinsics scaled (default: the cell camera's)
   --repeat R        render the pair R times, report the median time (default 1)
   --cell FILE       cell configuration (default config/cell.yaml of this installation)
   --json FILE       also write the timings as JSON
+
+options of calibrate camera|stereo|hand-eye (globs are quoted; files pair by sorted name):
+  calibrate camera --images 'GLOB' --board COLSxROWS --square MM --out FILE.yaml [--json FILE]
+  calibrate stereo --left 'GLOB' --right 'GLOB' --board COLSxROWS --square MM --out FILE.yaml
+                   [--json FILE]
+  calibrate hand-eye --images 'GLOB' --poses 'GLOB' --intrinsics FILE --board COLSxROWS
+                   --square MM --out FILE.yaml [--method park|horaud|tsai|andreff|daniilidis]
+                   [--json FILE]
+  --board COLSxROWS inner corners of the chessboard, e.g. 9x6 (COLS != ROWS)
+  --square MM       square size in millimetres
+  --radial N        radial distortion terms fitted, 1-3 (default 1: k1, for narrow lenses)
+  --tangential      also fit p1, p2
+  --poses 'GLOB'    flange poses in the base frame, ViSP's pose YAML (t in m, theta-u in rad)
+  --intrinsics FILE a camera or stereo file of calibrate (a stereo file's left camera), or
+                    ViSP's camera XML (.xml)
+  --method M        the closed form of AX = XB (default park)
+
+options of register pattern:
+  --image F         the training image (read as 8-bit grey; required)
+  --roi x,y,w,h     the region of the part in the image (required)
+  --mask F          a grey image of the image's size: pixels that are 0 are left out
+  --out MODEL       the model file to write: .yml, .yml.gz or .json (required)
+  --name N          the model's name (default: MODEL's file name without extensions)
+  --levels L        pyramid levels, 1-6 (default: automatic from the region's size)
+  --contrast C      edge threshold in grey levels per pixel (default: from the region)
+
+options of match:
+  --model MODEL[,MODEL...]  model files to search for (required)
+  --image F         the image to search (read as 8-bit grey; required)
+  --min-score S     minimum mean direction agreement, (0, 1] (default 0.7)
+  --angle start,extent  angle range in degrees (default -180,360: the full circle)
+  --scale min,max   scale range (default 1,1)
+  --polarity use|ignore  ignore: contrast inversion still matches (default use)
+  --max-overlap O   a match with more of its edge points on a better match's edges is
+                    dropped as a second match on one part, 0-1 (default 0.5)
+  --num N           report at most N matches, the best first (default 0: all)
+  --roi x,y,w,h     only matches whose origin lies in this region
+  --json FILE       also write the matches as JSON
+  --draw FILE.png   also write the image with the matches drawn
+
+options of bench detector:
+  --scenes N        bin scenes, seeds S, S+1, ... (default 30; the part cycles with the seed)
+  --seed S          first scene seed (default 1)
+  --threads T       threads of the matcher and of OpenCV (default 1)
+  --guil-scenes K   run GeneralizedHoughGuil on the first K scenes (default 3, -1: all;
+                    11-42 s per image were measured here)
+  --template-scenes K  run the matchTemplate bank on the first K scenes (default 9, -1: all)
+  --planar N        planar faces per part (default 10)
+  --min-score X     gpm's minimum score (default 0.5)
+  --template-threshold X  matchTemplate's minimum TM_CCOEFF_NORMED peak (default 0.5)
+  --save DIR        write each scene and its truth and gpm matches drawn
+  --cell FILE       cell configuration (default config/cell.yaml of this installation)
+  --json FILE       also write the figures as JSON
 
 options of bench transport:
   --samples N       round trips per size and pairing (default 200)
@@ -96,6 +176,40 @@ int bench_transport(ArgReader args) {
   return binpick::cli::run_transport_bench(o);
 }
 
+int bench_detector(ArgReader args) {
+  binpick::cli::DetectorBenchOptions o;
+  while (args.next()) {
+    if (args.is("--scenes")) {
+      o.scenes = static_cast<int>(args.integer(1, 10000));
+    } else if (args.is("--seed")) {
+      o.seed = static_cast<std::uint64_t>(args.integer(0, std::int64_t{1} << 40));
+    } else if (args.is("--threads")) {
+      o.threads = static_cast<int>(args.integer(1, 256));
+    } else if (args.is("--guil-scenes")) {
+      o.guil_scenes = static_cast<int>(args.integer(-1, 10000));
+    } else if (args.is("--template-scenes")) {
+      o.template_scenes = static_cast<int>(args.integer(-1, 10000));
+    } else if (args.is("--planar")) {
+      o.planar_per_part = static_cast<int>(args.integer(0, 10000));
+    } else if (args.is("--min-score")) {
+      o.min_score = args.number(0.01, 1);
+    } else if (args.is("--template-threshold")) {
+      o.template_threshold = args.number(-1, 1);
+    } else if (args.is("--save")) {
+      o.save_dir = args.value();
+    } else if (args.is("--cell")) {
+      o.cell_path = args.value();
+    } else if (args.is("--json")) {
+      o.json_path = args.value();
+    } else if (args.is("--log-level")) {
+      set_log_level(args);
+    } else {
+      args.unknown();
+    }
+  }
+  return binpick::cli::run_detector_bench(o);
+}
+
 int sim_render(ArgReader args) {
   binpick::cli::SimRenderOptions o;
   while (args.next()) {
@@ -146,11 +260,26 @@ int main(int argc, char** argv) {
   }
   binpick::log::init("binpick", "", binpick::log::Level::warn);
   try {
+    if (args.size() >= 2 && args[0] == "bench" && args[1] == "detector") {
+      return bench_detector(ArgReader("binpick", {args.begin() + 2, args.end()}));
+    }
     if (args.size() >= 2 && args[0] == "bench" && args[1] == "transport") {
       return bench_transport(ArgReader("binpick", {args.begin() + 2, args.end()}));
     }
     if (args.size() >= 2 && args[0] == "sim" && args[1] == "render") {
       return sim_render(ArgReader("binpick", {args.begin() + 2, args.end()}));
+    }
+    if (args.size() >= 2 && args[0] == "register" && args[1] == "pattern") {
+      return binpick::cli::register_pattern(ArgReader("binpick", {args.begin() + 2, args.end()}));
+    }
+    if (args.size() >= 2 && args[0] == "calibrate") {
+      const ArgReader rest("binpick", {args.begin() + 2, args.end()});
+      if (args[1] == "camera") return binpick::cli::calibrate_camera(rest);
+      if (args[1] == "stereo") return binpick::cli::calibrate_stereo(rest);
+      if (args[1] == "hand-eye") return binpick::cli::calibrate_hand_eye(rest);
+    }
+    if (args[0] == "match") {
+      return binpick::cli::match_patterns(ArgReader("binpick", {args.begin() + 1, args.end()}));
     }
     usage_error("unknown verb '" + args[0] + (args.size() > 1 ? " " + args[1] : "") + "'");
   } catch (const binpick::config::ConfigError& e) {

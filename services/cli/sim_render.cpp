@@ -7,10 +7,13 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <stdexcept>
 
 #include "binpick/cell/cell_config.hpp"
+#include "binpick/config/config.hpp"
 #include "binpick/geometry/pose.hpp"
 #include "binpick/render/renderer.hpp"
 #include "binpick/render/truth.hpp"
@@ -77,6 +80,44 @@ std::string part_path(const std::string& part) {
   return config::default_config_path("parts/" + part + ".yaml");
 }
 
+// A --pose other than "overview": where the left camera is, as a JSON object inline or in a
+// file, in the robot base frame: {"xyz": [x, y, z], "rpy_deg": [rx, ry, rz]} (metres; degrees,
+// R = Rz Ry Rx as in cell.yaml) or {"position": [x, y, z], "orientation": [qx, qy, qz, qw]}
+// (truth.json's form, so that a camera of one render places the next exactly there). JSON is
+// YAML, so the config loader reads it and names the key of any mistake.
+Eigen::Isometry3d camera_pose_from_json(const std::string& pose) {
+  const auto first = pose.find_first_not_of(" \t\n");
+  const bool inline_json = first != std::string::npos && pose[first] == '{';
+  const auto document = inline_json ? config::load_string(pose, "--pose") : config::load_file(pose);
+  const auto m = document.as_map({"xyz", "rpy_deg", "position", "orientation"});
+  const bool euler = m.has("xyz") || m.has("rpy_deg");
+  if (euler == (m.has("position") || m.has("orientation"))) {
+    m.fail(
+        "expected 'overview', {\"xyz\": [x, y, z], \"rpy_deg\": [rx, ry, rz]} or "
+        "{\"position\": [x, y, z], \"orientation\": [qx, qy, qz, qw]}");
+  }
+  const auto vector3 = [](const config::Value& v, double limit) {
+    const auto n = v.as_numbers(3, -limit, limit);
+    return Eigen::Vector3d(n[0], n[1], n[2]);
+  };
+  if (euler) {
+    const Eigen::Vector3d xyz = vector3(m.required("xyz"), 100);
+    const Eigen::Vector3d rpy = vector3(m.required("rpy_deg"), 360) * std::numbers::pi / 180;
+    return geometry::pose_from_xyz_rpy(xyz, rpy);
+  }
+  const auto orientation = m.required("orientation");
+  const auto q = orientation.as_numbers(4, -1.01, 1.01);
+  const Eigen::Quaterniond rotation(q[3], q[0], q[1], q[2]);
+  if (std::abs(rotation.norm() - 1) > 1e-3) {
+    orientation.fail("expected a unit quaternion [qx, qy, qz, qw], its norm is " +
+                     std::to_string(rotation.norm()));
+  }
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = rotation.normalized().toRotationMatrix();
+  out.translation() = vector3(m.required("position"), 100);
+  return out;
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -85,11 +126,11 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int run_sim_render(const SimRenderOptions& o) {
-  if (o.pose != "overview") {
-    throw std::invalid_argument("--pose: only 'overview' is available yet, got '" + o.pose + "'");
-  }
   const auto cell = cell::load_cell_config(
       o.cell_path.empty() ? config::default_config_path("cell.yaml") : o.cell_path);
+  // Before the pile, which takes a while: a bad --pose fails at once.
+  const std::optional<Eigen::Isometry3d> placed_camera =
+      o.pose == "overview" ? std::nullopt : std::optional(camera_pose_from_json(o.pose));
   const auto model = sim::make_part_model(sim::load_part(part_path(o.part)));
 
   std::cerr << "sim render: piling " << o.parts << " x " << model.part.name << " (seed " << o.seed
@@ -107,8 +148,10 @@ int run_sim_render(const SimRenderOptions& o) {
   // cell's true (perturbed) rig puts it.
   const auto rig =
       geometry::perturbed_rig(cell.nominal_rig, cell.sim.rig_perturbation, cell.sim.seed);
+  // A JSON pose places the true camera there instead.
   const Eigen::Isometry3d flange =
-      cell::overview_camera_pose(cell) * cell.nominal_rig.left_in_flange.inverse();
+      placed_camera ? *placed_camera * rig.left_in_flange.inverse()
+                    : cell::overview_camera_pose(cell) * cell.nominal_rig.left_in_flange.inverse();
   const Eigen::Isometry3d left_pose = flange * rig.left_in_flange;
   const Eigen::Isometry3d right_pose = left_pose * rig.right_in_left;
   const auto left = resized(rig.left, o.width, o.height);

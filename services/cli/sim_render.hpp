@@ -10,7 +10,7 @@ struct SimRenderOptions {
   std::string part = "wheel_hub";  // a name under config/parts/ or a .yaml path
   int parts = 20;
   std::uint64_t seed = 1;
-  std::string pose = "overview";
+  std::string pose = "overview";  // or the left camera's pose as JSON, inline or a file
   std::string out_dir;
   std::string json_path;
   std::string cell_path;      // default: config/cell.yaml of this installation

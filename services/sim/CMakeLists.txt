@@ -2,7 +2,6 @@
 # have no I/O and are tested on their own; the server is the TCP edge, the world publisher the
 # bus edge.
 find_package(Eigen3 REQUIRED)
-find_package(fcl REQUIRED)
 
 binpick_add_library(binpick_sim_controller
   SOURCES controller.cpp server.cpp
@@ -12,8 +11,8 @@ target_include_directories(binpick_sim_controller PUBLIC ${CMAKE_CURRENT_SOURCE_
 
 binpick_add_library(binpick_sim_world
   SOURCES world.cpp collision.cpp
-  PUBLIC_LIBS binpick_sim_controller binpick_sim binpick_msg
-  PRIVATE_LIBS binpick_geometry fcl)
+  PUBLIC_LIBS binpick_sim_controller binpick_sim binpick_collision binpick_msg
+  PRIVATE_LIBS binpick_geometry)
 # The bus backend comes with each executable (binpick_add_executable).
 binpick_add_library(binpick_sim_world_publisher
   SOURCES world_publisher.cpp
@@ -33,4 +32,11 @@ if(BINPICK_TESTS)
   binpick_add_test(sim_world_topic_test SOURCES tests/world_topic_test.cpp
     LIBS binpick_sim_world_publisher binpick_geometry binpick_test_support
     LABELS integration DOMAINS 1)
+  # The real executable, driven over TCP and watched on the bus.
+  binpick_add_test(sim_process_test SOURCES tests/sim_process_test.cpp
+    LIBS binpick_sim_world binpick_geometry binpick_process binpick_test_support
+    LABELS integration DOMAINS 1)
+  foreach(vendor IN LISTS BINPICK_VENDORS)
+    add_dependencies(sim_process_test.${vendor} binpick-sim.${vendor})
+  endforeach()
 endif()

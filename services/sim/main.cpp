@@ -1,6 +1,6 @@
 // binpick-sim: the simulated robot controller. Parses its flags, loads the optional settings
-// file, the cell and the part, builds the pile, and serves the robot protocol on 127.0.0.1 and
-// sim/World on the bus until SIGINT or SIGTERM.
+// file, the cell and the part, builds the pile, and serves the robot protocol on 127.0.0.1 (or on
+// a pseudo-terminal) and sim/World on the bus until SIGINT or SIGTERM.
 #include <signal.h>
 
 #include <cmath>
@@ -30,14 +30,15 @@ namespace {
 constexpr const char* usage = R"(usage: binpick-sim [options]
 
 Simulated robot controller: serves the robot protocol (common/protocol/PROTOCOL.md) on
-127.0.0.1 to one robot gateway at a time, moves the flange on straight lines with trapezoidal
-speed profiles, and runs the gripper. Owns a Bullet pile of parts in the cell's bin: closing
+127.0.0.1 TCP, or with --pty on a pseudo-terminal as a serial controller would, to one robot
+gateway at a time, moves the flange on straight lines with trapezoidal speed profiles, and
+runs the gripper. Owns a Bullet pile of parts in the cell's bin: closing
 the gripper with its tool centre point (TCP) in a part attaches that part, opening it outside
 the bin places the part (it leaves the pile, the rest settles). While the robot moves, boxes
 around the gripper and the forearm are checked against the bin and the parts (FCL): a new
 contact raises the COLLISION fault and stops the robot. Publishes sim/World (parts,
 flange, gripper, held part) at every change, and at 50 Hz while the flange moves. Prints
-"listening on 127.0.0.1:<port>" once ready.
+"listening on 127.0.0.1:<port>" (with --pty: "serial on <terminal>") once ready.
 
 options (each overrides the settings file):
   --config FILE       settings file (YAML, every key optional; see below)
@@ -46,6 +47,9 @@ options (each overrides the settings file):
   --parts N           parts in the pile, 1 <= N <= 200 (default 20)
   --domain D          DDS domain of sim/World, 0 <= D <= 232 (default 0)
   --port N            TCP port (default 30700; 0: any free port)
+  --pty               serve on a new pseudo-terminal instead of TCP (the serial variant: the
+                      gateway opens the printed terminal, 8N1 raw; the link starts with its
+                      HELLO and ends at the link timeout)
   --time-scale X      run motions and the gripper X times faster, 0 < X <= 1000 (default 1)
   --seed N            seed of the pile and of the robot error model (default 1)
   --no-error-model    report poses exactly at their targets (default: repeatability
@@ -166,6 +170,8 @@ Settings parse(const std::vector<std::string>& args) {
       s.domain = static_cast<int>(reader.integer(0, 232));
     } else if (reader.is("--port")) {
       s.server.port = static_cast<std::uint16_t>(reader.integer(0, 65535));
+    } else if (reader.is("--pty")) {
+      s.server.pty = true;
     } else if (reader.is("--time-scale")) {
       s.controller.time_scale = reader.number(-1e9, 1e9);  // check() states the range
     } else if (reader.is("--seed")) {
@@ -259,9 +265,12 @@ int main(int argc, char** argv) {
     action.sa_handler = on_signal;
     sigaction(SIGINT, &action, nullptr);
     sigaction(SIGTERM, &action, nullptr);
-    std::cout << "listening on 127.0.0.1:" << server.port() << std::endl;
-    LOG_INFO << "listening on 127.0.0.1:" << server.port() << " boot id " << controller.boot_id()
-             << " time scale " << settings.controller.time_scale;
+    const std::string where = settings.server.pty
+                                  ? "serial on " + server.pty_path()
+                                  : "listening on 127.0.0.1:" + std::to_string(server.port());
+    std::cout << where << std::endl;
+    LOG_INFO << where << " boot id " << controller.boot_id() << " time scale "
+             << settings.controller.time_scale;
     server.run();
     running_server = nullptr;
   } catch (const std::system_error& e) {

@@ -6,6 +6,7 @@
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -39,6 +40,14 @@ std::int64_t steady_ns() {
 
 Server::Server(Controller& controller, const ServerConfig& config)
     : controller_(controller), config_(config), epoch_ns_(steady_ns()) {
+  int wake[2];
+  if (pipe2(wake, O_NONBLOCK | O_CLOEXEC) < 0) fail("pipe2");
+  wake_read_fd_ = wake[0];
+  wake_write_fd_ = wake[1];
+  if (config_.pty) {
+    open_pty();
+    return;
+  }
   listen_fd_ = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (listen_fd_ < 0) fail("socket");
   const int on = 1;
@@ -59,16 +68,38 @@ Server::Server(Controller& controller, const ServerConfig& config)
     fail("getsockname");
   }
   port_ = ntohs(address.sin_port);
-  int wake[2];
-  if (pipe2(wake, O_NONBLOCK | O_CLOEXEC) < 0) fail("pipe2");
-  wake_read_fd_ = wake[0];
-  wake_write_fd_ = wake[1];
 }
 
 Server::~Server() {
-  for (int fd : {gateway_fd_, listen_fd_, wake_read_fd_, wake_write_fd_}) {
+  for (int fd : {gateway_fd_, pty_slave_fd_, listen_fd_, wake_read_fd_, wake_write_fd_}) {
     if (fd >= 0) close(fd);
   }
+}
+
+void Server::open_pty() {
+  gateway_fd_ = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (gateway_fd_ < 0) fail("posix_openpt");
+  if (grantpt(gateway_fd_) < 0) fail("grantpt");
+  if (unlockpt(gateway_fd_) < 0) fail("unlockpt");
+  char name[128];
+  if (const int e = ptsname_r(gateway_fd_, name, sizeof name); e != 0) {
+    throw std::system_error(e, std::generic_category(), "ptsname_r");
+  }
+  pty_path_ = name;
+  pty_slave_fd_ = open(name, O_RDWR | O_NOCTTY | O_CLOEXEC);
+  if (pty_slave_fd_ < 0) {
+    throw std::system_error(errno, std::generic_category(), "open " + pty_path_);
+  }
+  // A serial line as PROTOCOL.md asks for (8N1, no flow control) and raw: no echo, no line
+  // editing, no CR/LF translation. The baud rate is what a real line would use; a pty ignores it.
+  termios t{};
+  if (tcgetattr(pty_slave_fd_, &t) < 0) fail("tcgetattr");
+  cfmakeraw(&t);
+  t.c_cflag &= ~static_cast<tcflag_t>(CSTOPB | PARENB | CRTSCTS);
+  t.c_cflag |= CS8 | CLOCAL | CREAD;
+  t.c_iflag &= ~static_cast<tcflag_t>(IXON | IXOFF);
+  cfsetspeed(&t, B460800);
+  if (tcsetattr(pty_slave_fd_, TCSANOW, &t) < 0) fail("tcsetattr");
 }
 
 void Server::stop() {
@@ -85,9 +116,10 @@ void Server::run() {
   for (;;) {
     const double t = now();
     double due = next_step;
-    if (gateway_fd_ >= 0 && controller_.greeted()) due = std::min(due, next_state);
+    if (link_open_ && controller_.greeted()) due = std::min(due, next_state);
     const int timeout_ms = static_cast<int>(std::ceil(std::max(0.0, due - t) * 1e3));
 
+    // poll(2) skips the listening socket's entry on a pseudo-terminal (fd -1).
     pollfd fds[3] = {{wake_read_fd_, POLLIN, 0}, {listen_fd_, POLLIN, 0}, {gateway_fd_, 0, 0}};
     fds[2].events = static_cast<short>(POLLIN | (pending_.empty() ? 0 : POLLOUT));
     const nfds_t count = gateway_fd_ >= 0 ? 3 : 2;
@@ -112,12 +144,12 @@ void Server::run() {
       // A late wake-up is not made up for with a burst of steps: the controller is exact for
       // any step times.
       next_step = std::max(next_step + config_.step_period, after);
-      if (gateway_fd_ >= 0 && !controller_.link_up()) {
+      if (link_open_ && !controller_.link_up()) {
         write_pending(after);
         close_gateway(after, "no valid frame for the link timeout");
       }
     }
-    if (gateway_fd_ >= 0 && controller_.greeted() && after >= next_state) {
+    if (link_open_ && controller_.greeted() && after >= next_state) {
       send(controller_.state());
       next_state = std::max(next_state + config_.state_period, after);
     }
@@ -139,18 +171,30 @@ void Server::accept_gateway(double now) {
   setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &on, sizeof on);
   gateway_fd_ = fd;
   decoder_ = protocol::FrameDecoder();
+  open_link(now);
+  LOG_INFO << "gateway connected";
+}
+
+void Server::open_link(double now) {
   sequence_.reset();
   tx_seq_ = 0;
   pending_.clear();
   controller_.link_opened(now);
-  LOG_INFO << "gateway connected";
+  link_open_ = true;
 }
 
 void Server::close_gateway(double now, const char* why) {
-  if (gateway_fd_ < 0) return;
-  close(gateway_fd_);
-  gateway_fd_ = -1;
+  if (!link_open_) return;
+  link_open_ = false;
   pending_.clear();
+  // A pseudo-terminal stays open for the next HELLO, without the frames we wrote that nobody
+  // read (the next gateway would take them for its own link's); a socket is done.
+  if (config_.pty) {
+    tcflush(pty_slave_fd_, TCIFLUSH);
+  } else {
+    close(gateway_fd_);
+    gateway_fd_ = -1;
+  }
   if (controller_.link_up()) controller_.link_closed(now);
   LOG_INFO << "gateway link closed: " << why;
 }
@@ -159,7 +203,7 @@ void Server::read_gateway(double now) {
   char buffer[4096];
   // Bounded, so that a gateway that floods us cannot starve the controller's steps.
   for (int reads = 0; reads < 16; ++reads) {
-    const ssize_t n = recv(gateway_fd_, buffer, sizeof buffer, 0);
+    const ssize_t n = read(gateway_fd_, buffer, sizeof buffer);
     if (n == 0) {
       close_gateway(now, "the gateway closed the connection");
       return;
@@ -171,6 +215,17 @@ void Server::read_gateway(double now) {
       return;
     }
     for (auto& result : decoder_.feed({buffer, static_cast<std::size_t>(n)})) {
+      if (!link_open_) {
+        // A serial line's link starts with the gateway's HELLO (PROTOCOL.md, section 1): what
+        // comes before has no link to be answered on.
+        const auto* frame = std::get_if<protocol::Frame>(&result);
+        if (frame == nullptr || !std::holds_alternative<protocol::Hello>(frame->message)) {
+          LOG_DEBUG << "no link yet: ignored bytes before the gateway's HELLO";
+          continue;
+        }
+        open_link(now);
+        LOG_INFO << "gateway link opened on " << pty_path_;
+      }
       if (const auto* error = std::get_if<protocol::DecodeError>(&result)) {
         // The decoder cannot tell us a command id, so these go out with id 0.
         LOG_DEBUG << "discarded a frame: " << error->text;
@@ -188,7 +243,7 @@ void Server::read_gateway(double now) {
 }
 
 void Server::send(const protocol::Message& message) {
-  if (gateway_fd_ < 0) return;
+  if (!link_open_) return;
   // Our HELLO starts our count afresh (PROTOCOL.md, section 4).
   if (std::holds_alternative<protocol::Hello>(message)) tx_seq_ = 0;
   pending_ += protocol::encode({tx_seq_, message});
@@ -197,7 +252,11 @@ void Server::send(const protocol::Message& message) {
 
 void Server::write_pending(double now) {
   while (!pending_.empty()) {
-    const ssize_t n = ::send(gateway_fd_, pending_.data(), pending_.size(), MSG_NOSIGNAL);
+    // MSG_NOSIGNAL: a socket whose peer has gone must not kill us with SIGPIPE; a terminal's
+    // master side never raises it.
+    const ssize_t n = config_.pty
+                          ? write(gateway_fd_, pending_.data(), pending_.size())
+                          : ::send(gateway_fd_, pending_.data(), pending_.size(), MSG_NOSIGNAL);
     if (n < 0) {
       if (errno == EINTR) continue;
       if (errno == EAGAIN || errno == EWOULDBLOCK) break;

@@ -28,7 +28,9 @@ constexpr int margin_step_px = 8;
 // ({1, 3, 5, 7} / 8 in x and in y), which the pass shifts assume: checked at start-up.
 constexpr int msaa_samples = 4;
 
-constexpr const char* vertex_shader = R"(#version 330 core
+constexpr const char* glsl_version = "#version 330 core\n";
+
+constexpr const char* vertex_shader = R"(
 layout(location = 0) in vec3 position;  // mesh frame
 uniform mat4 model_view;                // mesh frame to camera frame
 uniform mat4 projection;
@@ -43,29 +45,61 @@ void main() {
 // Light at the camera centre (ring light on the lens); radiance 1 for a white surface
 // facing it at 0.5 m, falling off as 1/r^2. Faces are flat: the normal comes from the
 // screen-space derivatives of the camera-frame position, which lie in the triangle's plane,
-// so meshes need no per-vertex normals and can share vertices.
-constexpr const char* fragment_shader = R"(#version 330 core
+// so meshes need no per-vertex normals and can share vertices. Compiled in three variants:
+// RADIANCE (the supersampling passes), TRUTH (depth and id at pixel centres, no shading: the
+// supersampled image has its own passes) or both (no supersampling: one pass does it all).
+constexpr const char* fragment_shader = R"(
 in vec3 v_position;
 uniform float albedo;
 uniform uint instance_id;
 uniform float ambient;
 uniform float specular;
 uniform float shininess;
+#ifdef RADIANCE
 layout(location = 0) out float radiance;
+#endif
+#ifdef TRUTH
 layout(location = 1) out float depth;
 layout(location = 2) out uint id;
+#endif
 void main() {
-  vec3 to_light = -v_position;
-  float r2 = dot(to_light, to_light);
-  vec3 l = to_light / sqrt(r2);
-  vec3 n = normalize(cross(dFdx(v_position), dFdy(v_position)));
-  if (dot(n, l) < 0.0) n = -n;  // back faces of thin or open geometry
-  float diffuse = max(dot(n, l), 0.0);
-  float highlight = pow(max(dot(n, l), 0.0), shininess);  // half vector = l: light at the eye
-  float falloff = 0.25 / r2;
-  radiance = (albedo * (ambient + (1.0 - ambient) * diffuse) + specular * highlight) * falloff;
+#ifdef RADIANCE
+  // Cosine between the face normal c (unnormalised; either side, for the back faces of thin
+  // or open geometry) and the direction to the light at the eye, with one inverse square root.
+  vec3 c = cross(dFdx(v_position), dFdy(v_position));
+  float r2 = dot(v_position, v_position);
+  float cos_i = abs(dot(c, v_position)) * inversesqrt(dot(c, c) * r2);
+  float highlight = pow(cos_i, shininess);  // half vector = l: light at the eye
+  radiance = (albedo * (ambient + (1.0 - ambient) * cos_i) + specular * highlight) * (0.25 / r2);
+#endif
+#ifdef TRUTH
   depth = v_position.z;
   id = instance_id;
+#endif
+}
+)";
+
+// Averages the 4x multisampled radiance of `layers` passes into one value a pixel; drawn as
+// one triangle over the whole framebuffer, blended (added) into the sum of earlier groups.
+constexpr const char* resolve_vertex_shader = R"(
+void main() {
+  vec2 corner = vec2((gl_VertexID & 1) * 4 - 1, (gl_VertexID & 2) * 2 - 1);
+  gl_Position = vec4(corner, 0.0, 1.0);
+}
+)";
+
+constexpr const char* resolve_fragment_shader = R"(
+uniform sampler2DMSArray passes;
+uniform int layers;
+uniform float scale;
+layout(location = 0) out float radiance;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  float sum = 0.0;
+  for (int l = 0; l < layers; ++l) {
+    for (int s = 0; s < 4; ++s) sum += texelFetch(passes, ivec3(p, l), s).r;
+  }
+  radiance = sum * scale;
 }
 )";
 
@@ -84,9 +118,10 @@ std::size_t mesh_hash(const sim::Mesh& m) {
   return hv ^ (ht + 0x9e3779b97f4a7c15ULL + (hv << 6) + (hv >> 2));
 }
 
-GLuint compile(GLenum kind, const char* source) {
+GLuint compile(GLenum kind, const char* defines, const char* source) {
   const GLuint shader = glCreateShader(kind);
-  glShaderSource(shader, 1, &source, nullptr);
+  const char* sources[3] = {glsl_version, defines, source};
+  glShaderSource(shader, 3, sources, nullptr);
   glCompileShader(shader);
   GLint ok = 0;
   glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
@@ -97,6 +132,39 @@ GLuint compile(GLenum kind, const char* source) {
   }
   return shader;
 }
+
+GLuint link(const char* vertex_source, const char* fragment_defines, const char* fragment_source) {
+  const GLuint vs = compile(GL_VERTEX_SHADER, "", vertex_source);
+  const GLuint fs = compile(GL_FRAGMENT_SHADER, fragment_defines, fragment_source);
+  const GLuint program = glCreateProgram();
+  glAttachShader(program, vs);
+  glAttachShader(program, fs);
+  glLinkProgram(program);
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = 0;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (!ok) throw std::runtime_error("renderer: shader program does not link");
+  return program;
+}
+
+// A variant of the scene shader and where its uniforms are (-1 where the variant has none:
+// setting those is a no-op).
+struct SceneProgram {
+  GLuint id = 0;
+  GLint model_view = -1, projection = -1, albedo = -1, instance_id = -1;
+  GLint ambient = -1, specular = -1, shininess = -1;
+
+  explicit SceneProgram(const char* defines)
+      : id(link(vertex_shader, defines, fragment_shader)),
+        model_view(glGetUniformLocation(id, "model_view")),
+        projection(glGetUniformLocation(id, "projection")),
+        albedo(glGetUniformLocation(id, "albedo")),
+        instance_id(glGetUniformLocation(id, "instance_id")),
+        ambient(glGetUniformLocation(id, "ambient")),
+        specular(glGetUniformLocation(id, "specular")),
+        shininess(glGetUniformLocation(id, "shininess")) {}
+};
 
 // OpenCV camera (x right, y down, z forward) to clip space, pixel centres on integers;
 // window y = v + 0.5 so that rows read back top row first.
@@ -213,14 +281,21 @@ std::vector<Eigen::Vector3d> chessboard_corners(const Chessboard& board) {
 struct Renderer::Impl {
   OSMesaContext context = nullptr;
   std::vector<unsigned char> default_buffer = std::vector<unsigned char>(std::size_t{16 * 16 * 4});
-  GLuint program = 0, fbo = 0;
-  GLint loc_model_view = -1, loc_projection = -1, loc_albedo = -1, loc_id = -1;
-  GLint loc_ambient = -1, loc_specular = -1, loc_shininess = -1;
+  std::unique_ptr<SceneProgram> shade, truth, shade_and_truth;
+  GLuint resolve_program = 0, resolve_vao = 0;
+  GLint loc_resolve_layers = -1, loc_resolve_scale = -1;
+  // Single-sample targets: radiance (resolved, or rendered directly without supersampling),
+  // then camera depth and instance ids at pixel centres.
+  GLuint fbo = 0;
   GLuint targets[3] = {0, 0, 0};
   GLuint depth_buffer = 0;
-  // 4x multisampled radiance and depth: each pass gives four samples a pixel.
-  GLuint msaa_fbo = 0, msaa_radiance = 0, msaa_depth = 0;
   int fbo_w = 0, fbo_h = 0;
+  // 4x multisampled radiance, one array layer a pass, so that up to `max_msaa_layers` passes are
+  // resolved together; the depth buffer is shared (cleared every pass).
+  static constexpr int max_msaa_layers = 4;
+  GLuint msaa_radiance = 0, msaa_depth = 0;
+  GLuint msaa_fbos[max_msaa_layers] = {};
+  int msaa_w = 0, msaa_h = 0, msaa_layers = 0;
 
   // GPU copies of the meshes drawn recently, vertices shared through an index buffer, in the
   // mesh frame: uploaded once, not every frame.
@@ -245,10 +320,12 @@ struct Renderer::Impl {
   std::vector<BoardDraw> board_draws;
 
   // The pinhole-to-distorted warps of the last few cameras: a stereo pair alternates two, and
-  // building one (undistortPoints over every pixel) costs more than rendering the frame.
+  // building one (undistortPoints over every pixel) costs more than rendering the frame. Kept
+  // in OpenCV's fixed-point form, which cv::remap would otherwise derive from float maps on
+  // every call (same positions: it rounds to 1/32 pixel either way).
   struct DistortionMap {
     geometry::CameraModel camera;
-    cv::Mat x, y;
+    cv::Mat linear_xy, linear_weights, nearest_xy;
     int margin_x = 0, margin_y = 0;
   };
   std::vector<DistortionMap> maps;  // most recently used last
@@ -270,24 +347,15 @@ struct Renderer::Impl {
     context = OSMesaCreateContextAttribs(attribs, nullptr);
     if (context == nullptr) throw std::runtime_error("renderer: no OSMesa GL 3.3 core context");
     make_current();
-    const GLuint vs = compile(GL_VERTEX_SHADER, vertex_shader);
-    const GLuint fs = compile(GL_FRAGMENT_SHADER, fragment_shader);
-    program = glCreateProgram();
-    glAttachShader(program, vs);
-    glAttachShader(program, fs);
-    glLinkProgram(program);
-    glDeleteShader(vs);
-    glDeleteShader(fs);
-    GLint ok = 0;
-    glGetProgramiv(program, GL_LINK_STATUS, &ok);
-    if (!ok) throw std::runtime_error("renderer: shader program does not link");
-    loc_model_view = glGetUniformLocation(program, "model_view");
-    loc_projection = glGetUniformLocation(program, "projection");
-    loc_albedo = glGetUniformLocation(program, "albedo");
-    loc_id = glGetUniformLocation(program, "instance_id");
-    loc_ambient = glGetUniformLocation(program, "ambient");
-    loc_specular = glGetUniformLocation(program, "specular");
-    loc_shininess = glGetUniformLocation(program, "shininess");
+    shade = std::make_unique<SceneProgram>("#define RADIANCE\n");
+    truth = std::make_unique<SceneProgram>("#define TRUTH\n");
+    shade_and_truth = std::make_unique<SceneProgram>("#define RADIANCE\n#define TRUTH\n");
+    resolve_program = link(resolve_vertex_shader, "", resolve_fragment_shader);
+    loc_resolve_layers = glGetUniformLocation(resolve_program, "layers");
+    loc_resolve_scale = glGetUniformLocation(resolve_program, "scale");
+    glUseProgram(resolve_program);
+    glUniform1i(glGetUniformLocation(resolve_program, "passes"), 0);
+    glGenVertexArrays(1, &resolve_vao);  // core profile draws need one, even without attributes
     glGenVertexArrays(1, &board_vao);
     glGenBuffers(1, &board_vbo);
     glBindVertexArray(board_vao);
@@ -300,10 +368,15 @@ struct Renderer::Impl {
     // Current without throwing: a destructor must not, and deleting names is harmless if not.
     OSMesaMakeCurrent(context, default_buffer.data(), GL_UNSIGNED_BYTE, 16, 16);
     free_framebuffers();
+    free_msaa();
     for (auto& [mesh, b] : mesh_cache) free_buffers(b);
     glDeleteBuffers(1, &board_vbo);
     glDeleteVertexArrays(1, &board_vao);
-    glDeleteProgram(program);
+    glDeleteVertexArrays(1, &resolve_vao);
+    for (const auto* p : {shade.get(), truth.get(), shade_and_truth.get()}) {
+      if (p != nullptr) glDeleteProgram(p->id);
+    }
+    glDeleteProgram(resolve_program);
     OSMesaDestroyContext(context);
   }
 
@@ -311,9 +384,14 @@ struct Renderer::Impl {
     glDeleteFramebuffers(1, &fbo);
     glDeleteTextures(3, targets);
     glDeleteRenderbuffers(1, &depth_buffer);
-    glDeleteFramebuffers(1, &msaa_fbo);
-    glDeleteRenderbuffers(1, &msaa_radiance);
+    fbo = 0;
+  }
+
+  void free_msaa() {
+    glDeleteFramebuffers(max_msaa_layers, msaa_fbos);
+    glDeleteTextures(1, &msaa_radiance);
     glDeleteRenderbuffers(1, &msaa_depth);
+    msaa_radiance = 0;
   }
 
   // Every call makes this context current: several renderers may live in one process.
@@ -350,19 +428,38 @@ struct Renderer::Impl {
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       throw std::runtime_error("renderer: framebuffer incomplete (is libGL linked before OSMesa?)");
     }
-    glGenFramebuffers(1, &msaa_fbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbo);
-    glGenRenderbuffers(1, &msaa_radiance);
-    glBindRenderbuffer(GL_RENDERBUFFER, msaa_radiance);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa_samples, GL_R32F, w, h);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, msaa_radiance);
+    fbo_w = w;
+    fbo_h = h;
+  }
+
+  void ensure_msaa(int w, int h, int layers) {
+    if (w == msaa_w && h == msaa_h && layers == msaa_layers) return;
+    if (msaa_radiance != 0) free_msaa();
+    glGenTextures(1, &msaa_radiance);
+    glBindTexture(GL_TEXTURE_2D_MULTISAMPLE_ARRAY, msaa_radiance);
+    glTexImage3DMultisample(GL_TEXTURE_2D_MULTISAMPLE_ARRAY, msaa_samples, GL_R32F, w, h, layers,
+                            GL_TRUE);
     glGenRenderbuffers(1, &msaa_depth);
     glBindRenderbuffer(GL_RENDERBUFFER, msaa_depth);
     glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa_samples, GL_DEPTH_COMPONENT32F, w, h);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, msaa_depth);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      throw std::runtime_error("renderer: no 4x multisampled float framebuffer");
+    glGenFramebuffers(max_msaa_layers, msaa_fbos);
+    for (int l = 0; l < layers; ++l) {
+      glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbos[l]);
+      glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, msaa_radiance, 0, l);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, msaa_depth);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+        throw std::runtime_error("renderer: no 4x multisampled float framebuffer");
+      }
     }
+    check_sample_pattern();
+    msaa_w = w;
+    msaa_h = h;
+    msaa_layers = layers;
+  }
+
+  // The pass shifts assume the standard 4x pattern (one sample on each of the rows and
+  // columns {1, 3, 5, 7} / 8 of the pixel); checked on the bound multisampled framebuffer.
+  static void check_sample_pattern() {
     std::array<float, 2 * msaa_samples> positions{};
     for (int i = 0; i < msaa_samples; ++i) {
       glGetMultisamplefv(GL_SAMPLE_POSITION, static_cast<GLuint>(i), &positions[2 * i]);
@@ -380,8 +477,6 @@ struct Renderer::Impl {
         throw std::runtime_error("renderer: the GL's 4x sample pattern is not the standard one");
       }
     }
-    fbo_w = w;
-    fbo_h = h;
   }
 
   static void free_buffers(MeshBuffers& b) {
@@ -391,9 +486,12 @@ struct Renderer::Impl {
   }
 
   // The cached buffers of `mesh`, uploaded if new or changed since.
+  // Hashed once a frame however many instances share the mesh.
   const MeshBuffers* mesh_buffers(const sim::Mesh& mesh, std::size_t index) {
+    const auto it = mesh_cache.find(&mesh);
+    if (it != mesh_cache.end() && it->second.last_used == frame) return &it->second;
     const std::size_t hash = mesh_hash(mesh);
-    if (const auto it = mesh_cache.find(&mesh); it != mesh_cache.end() && it->second.hash == hash) {
+    if (it != mesh_cache.end() && it->second.hash == hash) {
       it->second.last_used = frame;
       return &it->second;
     }
@@ -470,72 +568,95 @@ struct Renderer::Impl {
   }
 
   void prepare_draw(int w, int h, const RenderOptions& options) {
-    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glViewport(0, 0, w, h);
-    glEnable(GL_DEPTH_TEST);
     // Closed meshes never show a back face; culling them halves the triangles rasterised.
     // The image is mirrored in y (rows come out top first), so outward (counter-clockwise)
     // faces arrive clockwise.
-    glEnable(GL_CULL_FACE);
     glCullFace(GL_BACK);
     glFrontFace(GL_CW);
-    glUseProgram(program);
-    glUniform1f(loc_ambient, static_cast<float>(options.ambient));
-    glUniform1f(loc_specular, static_cast<float>(options.specular));
-    glUniform1f(loc_shininess, static_cast<float>(options.shininess));
+    for (const auto* p : {shade.get(), shade_and_truth.get()}) {
+      glUseProgram(p->id);
+      glUniform1f(p->ambient, static_cast<float>(options.ambient));
+      glUniform1f(p->specular, static_cast<float>(options.specular));
+      glUniform1f(p->shininess, static_cast<float>(options.shininess));
+    }
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
   }
 
-  void draw(const Eigen::Matrix4f& projection) {
-    glUniformMatrix4fv(loc_projection, 1, GL_FALSE, projection.data());
+  void draw(const SceneProgram& p, const Eigen::Matrix4f& projection) {
+    glEnable(GL_DEPTH_TEST);
+    glEnable(GL_CULL_FACE);
+    glDisable(GL_BLEND);
+    glUseProgram(p.id);
+    glUniformMatrix4fv(p.projection, 1, GL_FALSE, projection.data());
     for (const auto& d : draws) {
-      glUniformMatrix4fv(loc_model_view, 1, GL_FALSE, d.model_view.data());
-      glUniform1f(loc_albedo, d.albedo);
-      glUniform1ui(loc_id, d.id);
+      glUniformMatrix4fv(p.model_view, 1, GL_FALSE, d.model_view.data());
+      glUniform1f(p.albedo, d.albedo);
+      glUniform1ui(p.instance_id, d.id);
       glBindVertexArray(d.buffers->vao);
       glDrawElements(GL_TRIANGLES, d.buffers->index_count, GL_UNSIGNED_INT, nullptr);
     }
     if (board_draws.empty()) return;
     const Eigen::Matrix4f identity = Eigen::Matrix4f::Identity();
-    glUniformMatrix4fv(loc_model_view, 1, GL_FALSE, identity.data());
+    glUniformMatrix4fv(p.model_view, 1, GL_FALSE, identity.data());
     glBindVertexArray(board_vao);
     for (const auto& d : board_draws) {
-      glUniform1f(loc_albedo, d.albedo);
-      glUniform1ui(loc_id, d.id);
+      glUniform1f(p.albedo, d.albedo);
+      glUniform1ui(p.instance_id, d.id);
       glDrawArrays(GL_TRIANGLES, d.first, d.count);
     }
   }
 
-  // One multisampled pass, resolved (averaged) into the single-sample radiance target.
-  void draw_radiance_pass(const Eigen::Matrix4f& projection, int w, int h) {
-    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbo);
+  // One multisampled pass into array layer `layer`.
+  void draw_radiance_pass(const Eigen::Matrix4f& projection, int layer) {
+    glBindFramebuffer(GL_FRAMEBUFFER, msaa_fbos[layer]);
     const float zero[4] = {0, 0, 0, 0};
     glClearBufferfv(GL_COLOR, 0, zero);
     glClear(GL_DEPTH_BUFFER_BIT);
-    draw(projection);
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, msaa_fbo);
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo);
-    const GLenum radiance_only[1] = {GL_COLOR_ATTACHMENT0};
-    glDrawBuffers(1, radiance_only);
-    glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    draw(*shade, projection);
   }
 
-  // The single-sample pass whose depth and ids are the truth at each pixel centre.
-  void draw_truth_pass(const Eigen::Matrix4f& projection) {
+  // Adds the mean of the first `layers` layers' samples, times `scale`, to the single-sample
+  // radiance target (overwrites it if `first`).
+  void resolve(int layers, float scale, bool first) {
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-    const GLenum all[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+    const GLenum radiance_only[1] = {GL_COLOR_ATTACHMENT0};
+    glDrawBuffers(1, radiance_only);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
+    if (first) {
+      glDisable(GL_BLEND);
+    } else {
+      glEnable(GL_BLEND);
+      glBlendFunc(GL_ONE, GL_ONE);
+    }
+    glUseProgram(resolve_program);
+    glUniform1i(loc_resolve_layers, layers);
+    glUniform1f(loc_resolve_scale, scale);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D_MULTISAMPLE_ARRAY, msaa_radiance);
+    glBindVertexArray(resolve_vao);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  }
+
+  // The single-sample pass whose depth and ids are the truth at each pixel centre, and
+  // whose radiance is the image when there is no supersampling.
+  void draw_truth_pass(const Eigen::Matrix4f& projection, bool with_radiance) {
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    const GLenum all[3] = {with_radiance ? GLenum{GL_COLOR_ATTACHMENT0} : GLenum{GL_NONE},
+                           GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
     glDrawBuffers(3, all);
     const float zero[4] = {0, 0, 0, 0};
     const GLuint zero_id[4] = {0, 0, 0, 0};
-    glClearBufferfv(GL_COLOR, 0, zero);
+    if (with_radiance) glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferfv(GL_COLOR, 1, zero);
     glClearBufferuiv(GL_COLOR, 2, zero_id);
     glClear(GL_DEPTH_BUFFER_BIT);
-    draw(projection);
+    draw(with_radiance ? *shade_and_truth : *truth, projection);
   }
 
   void read(GLenum attachment, GLenum format, GLenum type, cv::Mat& out) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
     glReadBuffer(attachment);
     glReadPixels(0, 0, out.cols, out.rows, format, type, out.data);
   }
@@ -585,7 +706,11 @@ struct Renderer::Impl {
         map_y.at<float>(y, x) = static_cast<float>(c.fy * p.y + c.cy + margin_y);
       }
     }
-    maps.push_back({c, map_x, map_y, margin_x, margin_y});
+    DistortionMap m{c, {}, {}, {}, margin_x, margin_y};
+    cv::convertMaps(map_x, map_y, m.linear_xy, m.linear_weights, CV_16SC2, false);
+    cv::Mat unused;
+    cv::convertMaps(map_x, map_y, m.nearest_xy, unused, CV_16SC2, true);
+    maps.push_back(std::move(m));
     return maps.back();
   }
 };
@@ -618,52 +743,62 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
 
   // k x k samples a pixel as passes of 4x MSAA, pass j shifted so that the 4 k^2 / 4
   // samples form an N-rooks pattern: every sample on its own row and column of a k^2 grid.
-  // (Shifting the scene by -o moves the samples by +o.)
-  cv::Mat radiance = cv::Mat::zeros(h, w, CV_32F);
-  cv::Mat pass(h, w, CV_32F);
+  // (Shifting the scene by -o moves the samples by +o.) Passes are resolved in groups of
+  // up to four layers, each group adding its share of the mean.
   const int passes = k == 1 ? 0 : k * k / msaa_samples;
-  for (int j = 0; j < passes; ++j) {
-    const int jy = passes - 1 - j;  // any permutation keeps the pattern N-rooks
-    const double shift_x = (j - (passes - 1) / 2.0) / (msaa_samples * passes);
-    const double shift_y = (jy - (passes - 1) / 2.0) / (msaa_samples * passes);
-    gl.draw_radiance_pass(projection_from_k(camera.fx, camera.fy, cx - shift_x, cy - shift_y, w, h),
-                          w, h);
-    gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, pass);
-    radiance += pass;
+  if (passes > 0) {
+    const int layers = std::min(passes, Impl::max_msaa_layers);
+    gl.ensure_msaa(w, h, layers);
+    const auto scale = static_cast<float>(1.0 / (msaa_samples * passes));
+    for (int j = 0; j < passes; ++j) {
+      const int jy = passes - 1 - j;  // any permutation keeps the pattern N-rooks
+      const double shift_x = (j - (passes - 1) / 2.0) / (msaa_samples * passes);
+      const double shift_y = (jy - (passes - 1) / 2.0) / (msaa_samples * passes);
+      gl.draw_radiance_pass(
+          projection_from_k(camera.fx, camera.fy, cx - shift_x, cy - shift_y, w, h), j % layers);
+      if (j % layers == layers - 1 || j == passes - 1) {
+        gl.resolve(j % layers + 1, scale, j < layers);
+      }
+    }
   }
-  gl.draw_truth_pass(projection_from_k(camera.fx, camera.fy, cx, cy, w, h));
-  cv::Mat depth(h, w, CV_32F), ids(h, w, CV_16U);
-  if (passes == 0) gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, radiance);
+  gl.draw_truth_pass(projection_from_k(camera.fx, camera.fy, cx, cy, w, h), passes == 0);
+  cv::Mat radiance(h, w, CV_32F), depth(h, w, CV_32F), ids(h, w, CV_16U);
+  gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, radiance);
   gl.read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth);
   gl.read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_SHORT, ids);
   if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
     throw std::runtime_error("renderer: GL error " + std::to_string(e));
   }
-  if (passes > 0) radiance *= 1.0 / passes;
 
   RenderedView view;
   cv::Mat radiance_px;
   if (map != nullptr) {
-    cv::remap(radiance, radiance_px, map->x, map->y, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    cv::remap(radiance, radiance_px, map->linear_xy, map->linear_weights, cv::INTER_LINEAR,
+              cv::BORDER_CONSTANT);
     // Depth and ids of the nearest sample: never a mix of two surfaces.
-    cv::remap(depth, view.depth_m, map->x, map->y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
-    cv::remap(ids, view.ids, map->x, map->y, cv::INTER_NEAREST, cv::BORDER_CONSTANT);
+    cv::remap(depth, view.depth_m, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
+              cv::BORDER_CONSTANT);
+    cv::remap(ids, view.ids, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
+              cv::BORDER_CONSTANT);
   } else {
     radiance_px = radiance;
     view.depth_m = depth;
     view.ids = ids;
   }
-  radiance_px *= options.exposure * 255.0;
   if (options.blur_sigma_px > 0) {
     cv::GaussianBlur(radiance_px, radiance_px, cv::Size(), options.blur_sigma_px);
   }
+  // Exposure and noise in one pass over the image, then rounded and saturated to 8 bits.
+  const double to_grey = options.exposure * 255.0;
   if (options.noise_sigma > 0) {
     cv::Mat noise(radiance_px.size(), CV_32F);
     cv::RNG rng(options.noise_seed);
     rng.fill(noise, cv::RNG::NORMAL, 0.0, options.noise_sigma);
-    radiance_px += noise;
+    cv::scaleAdd(radiance_px, to_grey, noise, noise);
+    noise.convertTo(view.grey, CV_8U);
+  } else {
+    radiance_px.convertTo(view.grey, CV_8U, to_grey);
   }
-  radiance_px.convertTo(view.grey, CV_8U);  // rounds and saturates
   return view;
 }
 

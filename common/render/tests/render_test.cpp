@@ -93,19 +93,51 @@ CornerErrors corner_errors(const geometry::CameraModel& camera) {
   return e;
 }
 
-// The issue's bound is every corner within 0.05 px. Measured here (k = 4, blur 0.7 px):
-// RMS 0.035 px, worst 0.064 px — the worst-corner bound is still open (issue 3), so this
-// checks the RMS and prints the worst.
+// The issue's bound is every corner within 0.05 px. Measured here (k = 4, blur 0.7 px): RMS
+// 0.036 / 0.040 px, worst 0.058 / 0.069 px (pinhole / k1 = -0.1). The worst corner is the
+// detector's limit, not the renderer's: it is the same with 36 or 64 samples a pixel (k = 6,
+// 8), it grows as the blur shrinks (0.10 px without blur, where cornerSubPix's gradients are
+// least faithful) and shrinks with more (0.049 / 0.050 px at 1 px). So this checks the RMS
+// against the bound and the worst corner against what supersampling gives (k = 2: 0.20 px).
 TEST(Render, ChessboardCornersLandOnTheirProjections) {
   const auto e = corner_errors(reference_camera(0.0));
   std::cout << "pinhole: corner error rms " << e.rms_px << " px, worst " << e.worst_px << " px\n";
   EXPECT_LT(e.rms_px, 0.05);
+  EXPECT_LT(e.worst_px, 0.08);
 }
 
 TEST(Render, ChessboardCornersLandOnTheirProjectionsThroughBarrelDistortion) {
   const auto e = corner_errors(reference_camera(-0.1));
   std::cout << "k1 = -0.1: corner error rms " << e.rms_px << " px, worst " << e.worst_px << " px\n";
   EXPECT_LT(e.rms_px, 0.05);
+  EXPECT_LT(e.worst_px, 0.08);
+}
+
+// A straight edge across a pixel: its grey is the covered fraction of the surface's, to the
+// 1/k^2 steps of k^2 samples, for every k (k = 6 and 8 resolve their passes in groups).
+TEST(Render, SupersampledEdgePixelsAreTheirCoverage) {
+  render::Renderer renderer;
+  const auto square = square_mesh(true);
+  auto camera = reference_camera(0.0);
+  camera.cx = 320;
+  camera.cy = 240;
+  const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 1};
+  // The square's right edge (x = 0.05 m at 0.4 m) is at u = 522.7: pixel 523 spans 522.5 to
+  // 523.5, so a fifth of it is covered.
+  const double coverage = 320 + camera.fx * 0.05 / 0.4 - 522.5;
+  ASSERT_NEAR(coverage, 0.2, 0.01);
+  render::RenderOptions options;
+  options.ambient = 1;  // a flat grey: no Lambert term
+  options.specular = 0;
+  for (const int k : {2, 4, 6, 8}) {
+    options.supersampling = k;
+    const auto view = renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, options);
+    const double inside = view.grey.at<std::uint8_t>(240, 521);
+    ASSERT_GT(inside, 100);
+    const double edge = view.grey.at<std::uint8_t>(240, 523);
+    EXPECT_NEAR(edge, coverage * inside, inside / (k * k) + 1) << "k = " << k;
+    EXPECT_EQ(view.grey.at<std::uint8_t>(240, 524), 0) << "k = " << k;
+  }
 }
 
 TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {

@@ -1,14 +1,9 @@
-// binpick-sim's server over real loopback TCP: a test client plays the robot gateway against a
-// Server running in a thread. Every wait is bounded.
+// binpick-sim's server over real loopback TCP and over a real pseudo-terminal (the serial
+// variant): a test client plays the robot gateway against a Server running in a thread. Every
+// wait is bounded.
 #include "server.hpp"
 
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -18,10 +13,10 @@
 #include <string>
 #include <thread>
 #include <variant>
-#include <vector>
 
 #include "binpick/protocol/codec.hpp"
 #include "controller.hpp"
+#include "gateway.hpp"
 
 namespace binpick::sim {
 namespace {
@@ -29,109 +24,11 @@ namespace {
 using namespace std::chrono_literals;
 using protocol::Code;
 using protocol::Message;
-using Clock = std::chrono::steady_clock;
-
-constexpr auto kWait = 3s;  // for anything that should take milliseconds
+using testing_gateway::Clock;
+using testing_gateway::Gateway;
 
 // Home is (0.5, 0, 0.9), tool pointing down (180 degrees about x).
 const protocol::Pose kTarget{0.6, 0.05, 0.8, 1, 0, 0, 0};
-
-// The gateway's side: frames out with its own sequence numbers, frames in through a decoder.
-class Gateway {
- public:
-  explicit Gateway(std::uint16_t port) {
-    fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    address.sin_port = htons(port);
-    connected_ = connect(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0;
-    const int on = 1;
-    setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &on, sizeof on);
-  }
-  ~Gateway() { close(fd_); }
-  Gateway(const Gateway&) = delete;
-  Gateway& operator=(const Gateway&) = delete;
-
-  bool connected() const { return connected_; }
-
-  void send(const Message& message) {
-    if (std::holds_alternative<protocol::Hello>(message)) seq_ = 0;
-    send_raw(protocol::encode({seq_, message}));
-    seq_ = protocol::next_seq(seq_);
-    last_sent_ = Clock::now();
-  }
-
-  void send_raw(const std::string& bytes) {
-    ASSERT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL),
-              static_cast<ssize_t>(bytes.size()));
-  }
-
-  // The next message that `want` accepts, or nullopt after `timeout` or when the peer closed.
-  // Heartbeats go out meanwhile, as a gateway sends them while it waits.
-  std::optional<Message> wait_for(const std::function<bool(const Message&)>& want,
-                                  Clock::duration timeout = kWait) {
-    const auto deadline = Clock::now() + timeout;
-    while (Clock::now() < deadline) {
-      while (!received_.empty()) {
-        const auto m = received_.front();
-        received_.erase(received_.begin());
-        if (want(m)) return m;
-      }
-      if (Clock::now() - last_sent_ > 200ms) send(protocol::Heartbeat{});
-      if (!receive(50ms)) return std::nullopt;
-    }
-    return std::nullopt;
-  }
-
-  template <class T>
-  std::optional<T> wait_for_type(Clock::duration timeout = kWait) {
-    const auto m = wait_for([](const Message& x) { return std::holds_alternative<T>(x); }, timeout);
-    return m ? std::optional<T>(std::get<T>(*m)) : std::nullopt;
-  }
-
-  // True once the peer closed the connection, within `timeout`.
-  bool closed_by_peer(Clock::duration timeout = kWait) {
-    const auto deadline = Clock::now() + timeout;
-    while (Clock::now() < deadline) {
-      if (!receive(50ms)) return true;
-    }
-    return false;
-  }
-
-  // Counts frames of each kind seen, also those wait_for skipped.
-  int states_seen = 0;
-  int errors_seen = 0;
-
- private:
-  // false when the peer closed the connection.
-  bool receive(std::chrono::milliseconds timeout) {
-    pollfd p{fd_, POLLIN, 0};
-    if (poll(&p, 1, static_cast<int>(timeout.count())) <= 0) return true;
-    char buffer[4096];
-    const ssize_t n = recv(fd_, buffer, sizeof buffer, 0);
-    if (n <= 0) return false;
-    for (auto& r : decoder_.feed({buffer, static_cast<std::size_t>(n)})) {
-      const auto* frame = std::get_if<protocol::Frame>(&r);
-      EXPECT_NE(frame, nullptr) << "the simulator sent a bad frame: "
-                                << std::get<protocol::DecodeError>(r).text;
-      if (!frame) continue;
-      EXPECT_FALSE(sequence_.check(*frame).has_value()) << "out-of-order frame";
-      states_seen += std::holds_alternative<protocol::State>(frame->message);
-      errors_seen += std::holds_alternative<protocol::Error>(frame->message);
-      received_.push_back(frame->message);
-    }
-    return true;
-  }
-
-  int fd_ = -1;
-  bool connected_ = false;
-  std::uint32_t seq_ = 0;
-  Clock::time_point last_sent_ = Clock::now();
-  protocol::FrameDecoder decoder_;
-  protocol::SequenceChecker sequence_;
-  std::vector<Message> received_;
-};
 
 bool is_state_with(const Message& m, const std::function<bool(const protocol::State&)>& pred) {
   const auto* s = std::get_if<protocol::State>(&m);
@@ -144,7 +41,9 @@ double distance_mm(const protocol::Pose& a, const protocol::Pose& b) {
 
 class ServerTest : public ::testing::Test {
  public:
-  ServerTest() : controller_(config()), server_(controller_, ServerConfig{.port = 0}) {
+  ServerTest() : ServerTest(ServerConfig{.port = 0}) {}
+  explicit ServerTest(const ServerConfig& server)
+      : controller_(config()), server_(controller_, server) {
     thread_ = std::thread([this] { server_.run(); });
   }
   ~ServerTest() override {
@@ -162,9 +61,15 @@ class ServerTest : public ::testing::Test {
     return c;
   }
 
+  // A gateway on the server's TCP port or terminal.
+  std::unique_ptr<Gateway> gateway() {
+    return server_.pty_path().empty() ? std::make_unique<Gateway>(server_.port())
+                                      : std::make_unique<Gateway>(server_.pty_path());
+  }
+
   // A connected gateway after the HELLO exchange.
   std::unique_ptr<Gateway> greeted_gateway() {
-    auto g = std::make_unique<Gateway>(server_.port());
+    auto g = gateway();
     EXPECT_TRUE(g->connected());
     g->send(protocol::Hello{protocol::kVersion, 17});
     const auto hello = g->wait_for_type<protocol::Hello>();
@@ -282,6 +187,55 @@ TEST_F(ServerTest, ResentIdAfterAReconnectMidMoveGetsTheFirstResultAndNoSecondMo
   EXPECT_TRUE(second->wait_for([](const Message& m) {
     return is_state_with(m, [](const auto& s) { return s.fault == Code::none; });
   }));
+}
+
+class PtyServerTest : public ServerTest {
+ public:
+  PtyServerTest() : ServerTest(ServerConfig{.pty = true}) {}
+};
+
+TEST_F(PtyServerTest, HelloMoveAckDoneOnTheSerialVariant) {
+  ASSERT_EQ(server_.pty_path().rfind("/dev/pts/", 0), 0u) << server_.pty_path();
+  auto g = greeted_gateway();
+  g->send(protocol::MoveLinear{1, kTarget, 0.5, 1});
+  EXPECT_EQ(g->wait_for_type<protocol::Ack>(), protocol::Ack{1});
+  ASSERT_EQ(g->wait_for_type<protocol::Done>(), protocol::Done{1});
+  const auto final_state = g->wait_for_type<protocol::State>();
+  ASSERT_TRUE(final_state.has_value());
+  EXPECT_FALSE(final_state->moving);
+  EXPECT_LE(distance_mm(final_state->flange, kTarget), 0.05 + 1e-9);
+  const auto start = Clock::now();
+  const int before = g->states_seen;
+  g->wait_for([](const Message&) { return false; }, 500ms);
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  EXPECT_GE((g->states_seen - before) / seconds, 50.0);
+}
+
+TEST_F(PtyServerTest, TheLinkStartsWithHelloAndEndsAtTheLinkTimeout) {
+  auto g = gateway();
+  ASSERT_TRUE(g->connected());
+  // No link before HELLO: a command gets no answer, not even an error.
+  g->send(protocol::GripperOpen{1, 0.05});
+  EXPECT_FALSE(g->wait_for([](const Message&) { return true; }, 300ms).has_value());
+  g.reset();
+
+  auto first = greeted_gateway();
+  first->send(protocol::GripperOpen{2, 0.05});
+  EXPECT_EQ(first->wait_for_type<protocol::Ack>(), protocol::Ack{2});
+  first.reset();  // the gateway goes silent: the terminal stays, the link times out (1 s)
+  std::this_thread::sleep_for(1500ms);
+
+  // A new gateway on the same terminal starts a new link, and sees none of the old one's
+  // frames first: its first frame is the simulator's HELLO.
+  auto second = gateway();
+  ASSERT_TRUE(second->connected());
+  second->send(protocol::Hello{protocol::kVersion, 18});
+  const auto first_frame = second->wait_for([](const Message&) { return true; });
+  ASSERT_TRUE(first_frame.has_value());
+  EXPECT_TRUE(std::holds_alternative<protocol::Hello>(*first_frame));
+  // The id memory outlives the link: the repeated id gets the first result, not a new stroke.
+  second->send(protocol::GripperOpen{2, 0.05});
+  EXPECT_EQ(second->wait_for_type<protocol::Done>(), protocol::Done{2});
 }
 
 }  // namespace
