@@ -14,6 +14,7 @@
 #include "backend.hpp"
 #include "binpick/bus/bus.hpp"
 #include "binpick/cell/cell_config.hpp"
+#include "binpick/render/cell_scene.hpp"
 #include "binpick/render/renderer.hpp"
 #include "binpick/sim/part.hpp"
 
@@ -29,8 +30,7 @@ class SimBackend : public Backend {
 
   cell::CellConfig cell_;
   geometry::StereoRig rig_;  // the true one
-  std::vector<sim::Mesh> bin_meshes_;
-  std::vector<render::MeshInstance> bin_instances_;
+  render::CellScene scene_;
   std::map<std::string, sim::PartModel> models_;
   // Made on the capturing thread: an OSMesa context is current on the thread that renders.
   std::unique_ptr<render::Renderer> renderer_;

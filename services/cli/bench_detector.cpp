@@ -493,6 +493,8 @@ int run_detector_bench(const DetectorBenchOptions& o) {
   vision::SearchOptions search;
   search.min_score = o.min_score;
   search.threads = o.threads;
+  search.max_tilt_deg = o.max_tilt_deg;
+  search.polarity = o.ignore_polarity ? vision::Polarity::ignore : vision::Polarity::use;
   vision::SearchOptions scaled = search;
   scaled.scale_min = 1 - scale_spread;
   scaled.scale_max = 1 + scale_spread;
@@ -691,6 +693,8 @@ int run_detector_bench(const DetectorBenchOptions& o) {
                       {"seed", o.seed},
                       {"threads", o.threads},
                       {"min_score", o.min_score},
+                      {"max_tilt_deg", o.max_tilt_deg},
+                      {"polarity", o.ignore_polarity ? "ignore" : "use"},
                       {"seconds", total_s}};
     std::ofstream file(o.json_path);
     file << out.dump(2) << "\n";

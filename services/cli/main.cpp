@@ -113,6 +113,8 @@ options of bench detector:
   --template-scenes K  run the matchTemplate bank on the first K scenes (default 9, -1: all)
   --planar N        planar faces per part (default 10)
   --min-score X     gpm's minimum score (default 0.5)
+  --max-tilt D      gpm searches planes tilted up to D degrees (default 0: rigid)
+  --polarity P      gpm's polarity: use or ignore (default use)
   --template-threshold X  matchTemplate's minimum TM_CCOEFF_NORMED peak (default 0.5)
   --save DIR        write each scene and its truth and gpm matches drawn
   --cell FILE       cell configuration (default config/cell.yaml of this installation)
@@ -193,6 +195,12 @@ int bench_detector(ArgReader args) {
       o.planar_per_part = static_cast<int>(args.integer(0, 10000));
     } else if (args.is("--min-score")) {
       o.min_score = args.number(0.01, 1);
+    } else if (args.is("--max-tilt")) {
+      o.max_tilt_deg = args.number(0, 60);
+    } else if (args.is("--polarity")) {
+      const auto& v = args.value();
+      if (v != "use" && v != "ignore") args.fail("--polarity: expected use or ignore");
+      o.ignore_polarity = v == "ignore";
     } else if (args.is("--template-threshold")) {
       o.template_threshold = args.number(-1, 1);
     } else if (args.is("--save")) {

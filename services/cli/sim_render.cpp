@@ -15,6 +15,7 @@
 #include "binpick/cell/cell_config.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/geometry/pose.hpp"
+#include "binpick/render/cell_scene.hpp"
 #include "binpick/render/renderer.hpp"
 #include "binpick/render/truth.hpp"
 #include "binpick/sim/pile.hpp"
@@ -28,7 +29,6 @@ using Clock = std::chrono::steady_clock;
 // Depth images are 16-bit PNGs in this unit (0.1 mm: up to 6.5 m).
 constexpr double depth_png_unit_m = 1e-4;
 // The bin in ids_left.png; parts are their pile id + 1.
-constexpr std::uint16_t bin_render_id = 65000;
 
 json pose_json(const Eigen::Isometry3d& pose) {
   const auto m = geometry::to_msg(pose);
@@ -157,30 +157,17 @@ int run_sim_render(const SimRenderOptions& o) {
   const auto left = resized(rig.left, o.width, o.height);
   const auto right = resized(rig.right, o.width, o.height);
 
-  // The bin too: a camera sees its floor and walls around the parts (dull painted steel).
-  std::vector<sim::Mesh> bin_meshes;
-  const auto boxes = sim::bin_boxes(cell.bin);
-  for (const auto& box : boxes) bin_meshes.push_back(sim::box_mesh(box.half_extents));
-  std::vector<render::MeshInstance> meshes;
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    meshes.push_back({&bin_meshes[i], cell.bin.pose * boxes[i].pose, bin_render_id, 0.3});
-  }
+  // The bin too: a camera sees its floor and walls around the parts.
+  const render::CellScene scene(cell);
+  std::vector<render::MeshInstance> meshes = scene.bin();
   std::vector<render::PlacedPart> placed;
   for (const auto& p : pile.parts) {
     const auto render_id = static_cast<std::uint16_t>(p.id + 1);
     meshes.push_back({&model.mesh, p.pose, render_id, model.part.look.albedo});
     placed.push_back({render_id, p.pose});
   }
-  render::RenderOptions options;
-  options.supersampling = cell.sim.supersampling;
-  // Like a camera's auto exposure: the bin floor as bright at any distance as at 0.5 m
-  // (light falls off as 1/r^2), times the cell's exposure setting.
-  const double floor_distance = (left_pose.translation() - cell.bin.pose.translation()).norm();
-  options.exposure = cell.sim.exposure * std::pow(floor_distance / 0.5, 2);
-  options.blur_sigma_px = cell.sim.blur_sigma_px;
-  options.noise_sigma = cell.sim.image_noise_grey;
-  options.specular = model.part.look.specular;
-  options.shininess = model.part.look.shininess;
+  auto options = scene.options(model.part.look,
+                               (left_pose.translation() - cell.bin.pose.translation()).norm());
 
   std::cerr << "sim render: rendering " << left.width << "x" << left.height << " stereo pair"
             << (o.repeat > 1 ? " x " + std::to_string(o.repeat) : "") << "...\n";

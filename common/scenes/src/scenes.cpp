@@ -7,11 +7,12 @@
 #include <stdexcept>
 #include <variant>
 
+#include "binpick/sim/random.hpp"
+
 namespace binpick::scenes {
 namespace {
 
 // The bin in id images, as `binpick sim render` writes it; parts are pile id + 1.
-constexpr std::uint16_t bin_render_id = 65000;
 // A pixel lies on the taught face when its surface point is this close to the face's plane.
 constexpr double face_tolerance_m = 0.5e-3;
 // The part rendered alone for its visible fraction gets this border around the image, so
@@ -37,24 +38,6 @@ constexpr double min_exposure = 0.5, max_exposure = 1.0;
 constexpr double teach_exposure = 0.75;
 
 constexpr double deg(double rad) { return rad * 180 / M_PI; }
-
-// splitmix64: a generator whose sequence is the same with every standard library.
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : state_(seed) {}
-  std::uint64_t next() {
-    std::uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
-  double uniform(double lo, double hi) {
-    return lo + (hi - lo) * static_cast<double>(next() >> 11) * 0x1.0p-53;
-  }
-
- private:
-  std::uint64_t state_;
-};
 
 double step_top(const sim::SteppedDisc& disc, std::size_t index) {
   double top = 0;
@@ -109,7 +92,7 @@ double angle_difference_deg(double a_deg, double b_deg, int symmetry) {
 }
 
 SceneGenerator::SceneGenerator(const cell::CellConfig& cell, std::vector<sim::PartModel> parts)
-    : cell_(cell), parts_(std::move(parts)) {
+    : cell_(cell), parts_(std::move(parts)), scene_(cell) {
   if (parts_.empty()) throw std::invalid_argument("SceneGenerator: no parts");
   // The robot is commanded with the nominal hand-eye; the camera really sits where the
   // cell's true (perturbed) rig puts it (as `binpick sim render` renders it).
@@ -118,35 +101,17 @@ SceneGenerator::SceneGenerator(const cell::CellConfig& cell, std::vector<sim::Pa
   camera_ = rig.left;
   camera_pose_ = cell::overview_camera_pose(cell_) * cell_.nominal_rig.left_in_flange.inverse() *
                  rig.left_in_flange;
-  for (const auto& box : sim::bin_boxes(cell_.bin)) {
-    bin_meshes_.push_back(sim::box_mesh(box.half_extents));
-  }
-}
-
-std::vector<render::MeshInstance> SceneGenerator::bin_instances() const {
-  // Dull painted steel: the floor is darker than the parts.
-  constexpr double bin_albedo = 0.3;
-  std::vector<render::MeshInstance> meshes;
-  const auto boxes = sim::bin_boxes(cell_.bin);
-  for (std::size_t i = 0; i < boxes.size(); ++i) {
-    meshes.push_back({&bin_meshes_[i], cell_.bin.pose * boxes[i].pose, bin_render_id, bin_albedo});
-  }
-  return meshes;
 }
 
 render::RenderOptions SceneGenerator::render_options(const sim::PartModel& part,
                                                      double camera_height_m,
                                                      const ImageConditions& c) const {
-  render::RenderOptions o;
-  o.supersampling = cell_.sim.supersampling;
-  // Like a camera's auto exposure: the bin floor as bright at any distance as at 0.5 m
-  // (light falls off as 1/r^2), times the cell's setting and the scene's variation.
-  o.exposure = cell_.sim.exposure * std::pow(camera_height_m / 0.5, 2) * c.exposure;
+  // The cell's camera, with the scene's own imaging conditions.
+  auto o = scene_.options(part.part.look, camera_height_m);
+  o.exposure *= c.exposure;
   o.blur_sigma_px = c.blur_sigma_px;
   o.noise_sigma = c.noise_sigma;
   o.noise_seed = c.noise_seed;
-  o.specular = part.part.look.specular;
-  o.shininess = part.part.look.shininess;
   return o;
 }
 
@@ -250,7 +215,7 @@ Eigen::Vector3d SceneGenerator::taught_centre(const TaughtFace& face) const {
 }
 
 BinSceneSpec SceneGenerator::bin_scene_spec(std::uint64_t seed) const {
-  Random random(seed);
+  sim::Random random(seed);
   BinSceneSpec s;
   s.seed = seed;
   s.part_index = static_cast<std::size_t>(seed % parts_.size());
@@ -277,7 +242,7 @@ Scene SceneGenerator::render_parts(std::size_t part_index, const std::vector<sim
                                    const ImageConditions& conditions, std::uint64_t seed) {
   if (part_index >= parts_.size()) throw std::invalid_argument("render_parts: part_index");
   const auto& part = parts_[part_index];
-  auto meshes = bin_instances();
+  auto meshes = scene_.bin();
   for (const auto& p : placed) {
     meshes.push_back(
         {&part.mesh, p.pose, static_cast<std::uint16_t>(p.id + 1), part.part.look.albedo});
@@ -303,7 +268,7 @@ PlanarScene SceneGenerator::planar_scene(std::size_t part_index, std::uint64_t s
   if (part_index >= parts_.size()) throw std::invalid_argument("planar_scene: part_index");
   const auto& part = parts_[part_index];
   const TaughtFace face = taught_face(part.part);
-  Random random(seed);
+  sim::Random random(seed);
 
   // The overview's scale on the face plane, from ten times as far.
   const double overview_distance = cell_.poses.overview_height - face.centre.z();
@@ -325,7 +290,7 @@ PlanarScene SceneGenerator::planar_scene(std::size_t part_index, std::uint64_t s
   placed.pose = cell_.bin.pose * Eigen::Translation3d(origin.x(), origin.y(), 0) *
                 Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ());
 
-  auto meshes = bin_instances();
+  auto meshes = scene_.bin();
   meshes.push_back({&part.mesh, placed.pose, 1, part.part.look.albedo});
   ImageConditions conditions;
   // From far away the light at the lens makes every flat face a mirror highlight; at the
@@ -357,7 +322,7 @@ TrainedPattern SceneGenerator::train_pattern(std::size_t part_index,
   placed.pose = cell_.bin.pose *
                 Eigen::Translation3d(hit.x() - face.centre.x(), hit.y() - face.centre.y(), 0);
 
-  auto meshes = bin_instances();
+  auto meshes = scene_.bin();
   meshes.push_back({&part.mesh, placed.pose, 1, part.part.look.albedo});
   ImageConditions conditions;
   conditions.noise_sigma = 0;  // a teach image is an average of many frames

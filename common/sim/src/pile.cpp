@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "binpick/sim/random.hpp"
+
 namespace binpick::sim {
 namespace {
 
@@ -29,26 +31,6 @@ constexpr double spawn_clearance = 5e-3;
 constexpr int spawn_tries = 50;
 // A manifold point this close counts as touching.
 constexpr double contact_distance = 1e-3;
-
-// splitmix64: the same numbers with every compiler and standard library, unlike std
-// distributions.
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : state_(seed) {}
-
-  std::uint64_t next() {
-    std::uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
-  // Uniform in [0, 1), from the top 53 bits.
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  double uniform(double low, double high) { return low + (high - low) * uniform(); }
-
- private:
-  std::uint64_t state_;
-};
 
 // Uniformly distributed over all rotations (Shoemake, Graphics Gems III).
 Eigen::Quaterniond random_rotation(Random& random) {

@@ -21,6 +21,7 @@
 
 #include "binpick/cell/cell_config.hpp"
 #include "binpick/geometry/camera.hpp"
+#include "binpick/render/cell_scene.hpp"
 #include "binpick/render/renderer.hpp"
 #include "binpick/sim/part.hpp"
 #include "binpick/sim/pile.hpp"
@@ -143,7 +144,6 @@ class SceneGenerator {
   // The taught face's centre on the optical axis with the part on the bin floor (world), and
   // its depth there: where train_pattern puts it.
   Eigen::Vector3d taught_centre(const TaughtFace& face) const;
-  std::vector<render::MeshInstance> bin_instances() const;
   render::RenderOptions render_options(const sim::PartModel& part, double camera_height_m,
                                        const ImageConditions& conditions) const;
   // Pixels of the part's taught face in a view of `part` at `pose` (255 there, else 0).
@@ -159,7 +159,7 @@ class SceneGenerator {
   std::vector<sim::PartModel> parts_;
   geometry::CameraModel camera_;
   Eigen::Isometry3d camera_pose_ = Eigen::Isometry3d::Identity();
-  std::vector<sim::Mesh> bin_meshes_;
+  render::CellScene scene_;
   std::deque<RayMap> ray_maps_;  // references stay valid as maps are added
   render::Renderer renderer_;
 };
