@@ -54,7 +54,11 @@ constexpr double deg = CV_PI / 180;
 constexpr double top_level_slack = 0.1;
 constexpr double tracking_slack = 0.05;
 constexpr int max_candidates = 256;
+// Coarse peaks this far below the best angle at their position are dropped.
+constexpr float angle_peak_margin = 0.1f;
 constexpr float max_rigid_radius_px = 32;
+// Matches whose origins are closer than this fraction of the model's radius are one part.
+constexpr double duplicate_origin_fraction = 0.25;
 // |cos| of the angle between an edge found by the refinement and the model's normal.
 constexpr double min_edge_agreement = 0.9;
 
@@ -175,14 +179,12 @@ struct detail::MatcherBuffers {
   detail::GradientScratch gradient_scratch;
   std::vector<Offset> offsets;
   std::vector<double> angles, scales;
-  std::vector<float> best_score;
-  std::vector<int> best_pose;
-  std::vector<Pose> candidates, tracked, refined;
+  std::vector<Pose> peaks, candidates, tracked, refined;
   cv::Mat explained;  // edges explained by the matches kept so far
   struct Worker {
-    std::vector<float> acc, best_score;
-    std::vector<int> best_pose;
+    std::vector<float> acc, scores, best;  // best: over the poses done, per position
     std::vector<Offset> offsets;
+    std::vector<Pose> candidates;
   };
   std::vector<Worker> workers;
 };
@@ -263,13 +265,12 @@ void prepare(const cv::Mat& image, const std::vector<ShapeModel>& models, const 
   }
 }
 
-// Scores of one (angle, scale) over the window, kept where they beat the best so far. Dense
+// Scores of one (angle, scale) over the window into w.scores (-1 where given up). Dense
 // (SIMD over a row of positions) on the first quarter of the points; a position goes on with
 // the rest only while it can still reach the threshold (greediness as in score_pose), which
 // background positions rarely can.
 void score_window(const DirectionField& f, const std::vector<Offset>& offsets, cv::Rect window,
-                  bool ignore_polarity, int pose_index, float threshold, float greediness,
-                  Buffers::Worker& w) {
+                  bool ignore_polarity, float threshold, float greediness, Buffers::Worker& w) {
   const int width = window.width;
   const int lanes = cv::v_float32::nlanes;
   const int padded = (width + lanes - 1) / lanes * lanes;
@@ -302,12 +303,12 @@ void score_window(const DirectionField& f, const std::vector<Offset>& offsets, c
         }
       }
     }
-    float* best = w.best_score.data() + static_cast<std::size_t>(row) * width;
-    int* which = w.best_pose.data() + static_cast<std::size_t>(row) * width;
+    float* scores = w.scores.data() + static_cast<std::size_t>(row) * width;
     const float rescale = ignore_polarity ? 1 / (1 - random_abs_cos) : 1.f;
     for (int i = 0; i < width; ++i) {
-      const float need = std::max(threshold, best[i]);
+      const float need = threshold;
       float sum = acc[i] * rescale;
+      scores[i] = -1;
       if (dense < n) {
         // Safe: the rest could add at most 1 each; greedy: the mean so far must hold up.
         const float safe = need * nf - (nf - kf), greedy = need * kf;
@@ -319,11 +320,9 @@ void score_window(const DirectionField& f, const std::vector<Offset>& offsets, c
           sum += ignore_polarity ? agreement(d, edge_at(f, x + o.dx, y + o.dy), true) : d;
         }
       }
-      const float score = sum / nf;
-      if (score > best[i]) {
-        best[i] = score;
-        which[i] = pose_index;
-      }
+      scores[i] = sum / nf;
+      float& best = w.best[static_cast<std::size_t>(row) * width + i];
+      best = std::max(best, scores[i]);
     }
   }
 }
@@ -336,7 +335,13 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
   const ModelLevel& level = model.levels[static_cast<std::size_t>(top)];
   const DirectionField& f = b.fields[static_cast<std::size_t>(top)];
   const double step = level_angle_step(level, o.scale_max);
-  angle_grid(o.angle_start_deg * deg, o.angle_extent_deg * deg, step, b.angles);
+  // A partial range is searched two steps wider on both sides, so that a part lying just
+  // outside it wins its own peak (and is dropped at the end) instead of leaving a worse peak
+  // at the range's edge to be taken for it.
+  const double margin =
+      o.angle_extent_deg < 360 ? std::min(2 * step, (2 * CV_PI - o.angle_extent_deg * deg) / 2) : 0;
+  angle_grid(o.angle_start_deg * deg - margin, o.angle_extent_deg * deg + 2 * margin, step,
+             b.angles);
   scale_grid(o.scale_min, o.scale_max, 1.0 / std::max(1.f, level.radius_px), b.scales);
   const int x0 = std::max(0, static_cast<int>(std::floor(detail::to_level(roi.x, top))) - 1);
   const int y0 = std::max(0, static_cast<int>(std::floor(detail::to_level(roi.y, top))) - 1);
@@ -351,19 +356,49 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
   const int poses = static_cast<int>(b.angles.size() * b.scales.size());
   const int threads = std::min(o.threads, poses);
   b.workers.resize(static_cast<std::size_t>(threads));
-  for (auto& w : b.workers) {
-    w.best_score.assign(area, -1.f);
-    w.best_pose.assign(area, -1);
-  }
   const bool ignore = o.polarity == Polarity::ignore;
   const float threshold = static_cast<float>(std::max(0.3, o.min_score - top_level_slack));
+  const int w = window.width, h = window.height;
   auto run = [&](int t) {
-    auto& w = b.workers[static_cast<std::size_t>(t)];
+    auto& worker = b.workers[static_cast<std::size_t>(t)];
+    worker.scores.resize(area);
+    worker.best.assign(area, -1.f);
+    worker.candidates.clear();
     for (int p = t; p < poses; p += threads) {
       const auto ai = static_cast<std::size_t>(p) % b.angles.size();
       const auto si = static_cast<std::size_t>(p) / b.angles.size();
-      make_offsets(level, b.angles[ai], b.scales[si], w.offsets);
-      score_window(f, w.offsets, window, ignore, p, threshold, static_cast<float>(o.greediness), w);
+      make_offsets(level, b.angles[ai], b.scales[si], worker.offsets);
+      score_window(f, worker.offsets, window, ignore, threshold, static_cast<float>(o.greediness),
+                   worker);
+      // Local maxima in position of this (angle, scale); those of neighbouring angles are
+      // merged below. Ties go to the first in scan order.
+      const float* map = worker.scores.data();
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          const float v = map[y * w + x];
+          if (v < threshold) continue;
+          bool peak = true;
+          for (int dy = -1; dy <= 1 && peak; ++dy) {
+            for (int dx = -1; dx <= 1 && peak; ++dx) {
+              if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h) {
+                continue;
+              }
+              const float other = map[(y + dy) * w + x + dx];
+              peak = other < v || (other == v && (dy > 0 || (dy == 0 && dx > 0)));
+            }
+          }
+          if (peak) {
+            worker.candidates.push_back({static_cast<double>(window.x + x),
+                                         static_cast<double>(window.y + y),
+                                         b.angles[ai],
+                                         b.scales[si],
+                                         v,
+                                         model_id,
+                                         {},
+                                         top});
+          }
+        }
+      }
     }
   };
   if (threads == 1) {
@@ -374,39 +409,37 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
     run(0);
     for (auto& th : pool) th.join();
   }
-  b.best_score.swap(b.workers[0].best_score);
-  b.best_pose.swap(b.workers[0].best_pose);
+  // A peak of one angle far below the best angle at its position is that part seen at a wrong
+  // angle (a round outline fits at any); peaks close to the best are kept, since occlusion
+  // can make the right angle the second best.
+  auto& best = b.workers[0].best;
   for (std::size_t t = 1; t < b.workers.size(); ++t) {
-    for (std::size_t i = 0; i < area; ++i) {
-      if (b.workers[t].best_score[i] > b.best_score[i]) {
-        b.best_score[i] = b.workers[t].best_score[i];
-        b.best_pose[i] = b.workers[t].best_pose[i];
-      }
+    for (std::size_t i = 0; i < area; ++i) best[i] = std::max(best[i], b.workers[t].best[i]);
+  }
+  b.peaks.clear();
+  for (const auto& worker : b.workers) {
+    for (const Pose& p : worker.candidates) {
+      const auto i = static_cast<std::size_t>((static_cast<int>(p.y) - window.y) * w +
+                                              static_cast<int>(p.x) - window.x);
+      if (p.score >= best[i] - angle_peak_margin) b.peaks.push_back(p);
     }
   }
-  const int w = window.width, h = window.height;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const float s = b.best_score[static_cast<std::size_t>(y * w + x)];
-      if (s < threshold) continue;
-      bool peak = true;
-      for (int dy = -1; dy <= 1 && peak; ++dy) {
-        for (int dx = -1; dx <= 1 && peak; ++dx) {
-          if ((dx == 0 && dy == 0) || x + dx < 0 || y + dy < 0 || x + dx >= w || y + dy >= h) {
-            continue;
-          }
-          const float other = b.best_score[static_cast<std::size_t>((y + dy) * w + x + dx)];
-          // Ties go to the first in scan order.
-          peak = other < s || (other == s && (dy > 0 || (dy == 0 && dx > 0)));
-        }
-      }
-      if (!peak) continue;
-      const int p = b.best_pose[static_cast<std::size_t>(y * w + x)];
-      const auto ai = static_cast<std::size_t>(p) % b.angles.size();
-      const auto si = static_cast<std::size_t>(p) / b.angles.size();
-      b.candidates.push_back({static_cast<double>(window.x + x), static_cast<double>(window.y + y),
-                              b.angles[ai], b.scales[si], s, model_id});
-    }
+  // One candidate per peak in (x, y, angle, scale): the best within a pixel and a step.
+  std::sort(b.peaks.begin(), b.peaks.end(),
+            [](const Pose& a, const Pose& c) { return a.score > c.score; });
+  const double scale_step = b.scales.size() > 1 ? b.scales[1] - b.scales[0] : 1;
+  const std::size_t first = b.candidates.size();
+  for (const Pose& p : b.peaks) {
+    const bool near_better =
+        std::any_of(b.candidates.begin() + static_cast<std::ptrdiff_t>(first), b.candidates.end(),
+                    [&](const Pose& k) {
+                      return std::abs(k.x - p.x) <= 1 && std::abs(k.y - p.y) <= 1 &&
+                             std::abs(std::remainder(k.angle - p.angle, 2 * CV_PI)) <= 1.5 * step &&
+                             std::abs(k.scale - p.scale) <= 1.5 * scale_step;
+                    });
+    if (near_better) continue;
+    b.candidates.push_back(p);
+    if (b.candidates.size() - first == max_candidates) break;
   }
 }
 
@@ -766,7 +799,16 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   b.explained.create(image.size(), CV_8UC1);
   b.explained.setTo(0);
   for (const Match& m : found) {
-    const auto points = model_points_at(models[static_cast<std::size_t>(m.model_id)], m);
+    const ShapeModel& model = models[static_cast<std::size_t>(m.model_id)];
+    // Two parts cannot lie with their origins this close; a second match there (say, a part
+    // of the model on the other side of a symmetric part) is one on the same part.
+    const double too_close_px =
+        duplicate_origin_fraction * model.levels.front().radius_px * m.scale;
+    const bool duplicate = std::any_of(kept.begin(), kept.end(), [&](const Match& k) {
+      return std::hypot(k.x_px - m.x_px, k.y_px - m.y_px) < too_close_px;
+    });
+    if (duplicate) continue;
+    const auto points = model_points_at(model, m);
     if (shared_edges(points, b.explained) > options.max_overlap) continue;
     kept.push_back(m);
     explain(points, b.explained);
