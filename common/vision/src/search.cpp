@@ -759,16 +759,15 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
     if (alive) b.tracked.push_back(pose);
   }
 
-  // Several coarse candidates often converge on one part: refine each pose once.
+  // Several coarse candidates often converge on one part (at each angle of a symmetric one):
+  // refine the best of those at one position only; matches this close are one part anyway.
   std::sort(b.tracked.begin(), b.tracked.end(),
             [](const Pose& a, const Pose& c) { return a.score > c.score; });
   b.refined.clear();
   for (const Pose& pose : b.tracked) {
     const bool repeated = std::any_of(b.refined.begin(), b.refined.end(), [&](const Pose& p) {
       return p.model == pose.model && p.level == pose.level && std::abs(p.x - pose.x) <= 1 &&
-             std::abs(p.y - pose.y) <= 1 &&
-             std::abs(std::remainder(p.angle - pose.angle, 2 * CV_PI)) <= 2 * deg &&
-             std::abs(p.scale - pose.scale) <= 0.02;
+             std::abs(p.y - pose.y) <= 1;
     });
     if (!repeated) b.refined.push_back(pose);
   }

@@ -26,7 +26,7 @@ namespace {
 constexpr int max_levels = 6;
 constexpr int min_top_points = 24;
 constexpr float coarse_contrast_decay = 0.75f;
-constexpr float min_top_radius_px = 6.f;
+constexpr float min_top_radius_px = 5.f;
 constexpr int default_max_points_finest = 600;
 constexpr int default_max_points_coarse = 160;
 
