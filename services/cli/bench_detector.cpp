@@ -541,29 +541,25 @@ int run_detector_bench(const DetectorBenchOptions& o) {
                  gpm.found, gpm.counted, gpm.false_positives, gpm_ms, gpm_scaled.found, scaled_ms);
     if (!o.save_dir.empty()) save_scene(o.save_dir, scene, pattern, matches);
 
-    if (i < template_scenes) {
-      if (!banks[p]) banks[p] = std::make_unique<TemplateBank>(pattern, o.template_threshold);
-      t0 = Clock::now();
-      const auto detections = banks[p]->detect(scene.view.grey);
-      const double ms = ms_since(t0);
+    // A peer on this scene, and gpm's tally on the same scenes for a like-for-like figure.
+    auto run_peer = [&](const char* name, auto& detector, std::vector<Tally>& gpm_on_same) {
+      const auto start = Clock::now();
+      const auto detections = detector.detect(scene.view.grey);
+      const double ms = ms_since(start);
       auto t = score_scene(scene, pattern, detections, nullptr);
       t.ms.push_back(ms);
-      tallies["opencv_matchtemplate"][p].add(t);
-      gpm_on_template[p].add(gpm);
-      std::fprintf(stderr, "  opencv_matchtemplate: %d/%d found, %d false, %.0f ms\n", t.found,
-                   t.counted, t.false_positives, ms);
+      tallies[name][p].add(t);
+      gpm_on_same[p].add(gpm);
+      std::fprintf(stderr, "  %s: %d/%d found, %d false, %.0f ms\n", name, t.found, t.counted,
+                   t.false_positives, ms);
+    };
+    if (i < template_scenes) {
+      if (!banks[p]) banks[p] = std::make_unique<TemplateBank>(pattern, o.template_threshold);
+      run_peer("opencv_matchtemplate", *banks[p], gpm_on_template);
     }
     if (i < guil_scenes) {
       if (!guils[p]) guils[p] = std::make_unique<GuilDetector>(pattern);
-      t0 = Clock::now();
-      const auto detections = guils[p]->detect(scene.view.grey);
-      const double ms = ms_since(t0);
-      auto t = score_scene(scene, pattern, detections, nullptr);
-      t.ms.push_back(ms);
-      tallies["opencv_guil"][p].add(t);
-      gpm_on_guil[p].add(gpm);
-      std::fprintf(stderr, "  opencv_guil: %d/%d found, %d false, %.0f ms\n", t.found, t.counted,
-                   t.false_positives, ms);
+      run_peer("opencv_guil", *guils[p], gpm_on_guil);
     }
   }
 

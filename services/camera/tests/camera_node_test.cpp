@@ -112,11 +112,15 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
   EXPECT_NE(failed.reason.find("RobotState"), std::string::npos) << failed.reason;
   EXPECT_EQ(failed.left.width, 0u);
 
+  // RobotState is a stream (best effort, as the gateway sends it at its rate): written again
+  // with every try, as one sample may be lost.
   const auto state = robot_at(0.61);
-  ASSERT_TRUE(gateway.write(state));
   msg::StereoFrame overview;
   overview.status = msg::Status::failed;
-  for (int i = 0; i < 100 && overview.status != msg::Status::ok; ++i) {
+  for (auto deadline = std::chrono::steady_clock::now() + 10s;
+       overview.status != msg::Status::ok && std::chrono::steady_clock::now() < deadline;) {
+    ASSERT_TRUE(gateway.write(state));
+    std::this_thread::sleep_for(20ms);
     overview = request(2, msg::CapturePurpose::overview);  // a failure is not remembered
   }
   ASSERT_EQ(overview.status, msg::Status::ok) << overview.reason;
@@ -136,10 +140,14 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
   EXPECT_EQ(again.capture_stamp_ns, overview.capture_stamp_ns);
   EXPECT_TRUE(same(again.left, pattern(1)));
 
-  ASSERT_TRUE(gateway.write(robot_at(0.7, true)));
   msg::StereoFrame moving;
-  for (int i = 0; i < 100 && moving.reason.find("moving") == std::string::npos; ++i) {
-    moving = request(4 + i, msg::CapturePurpose::fine);
+  std::uint64_t id = 4;
+  for (auto deadline = std::chrono::steady_clock::now() + 10s;
+       moving.reason.find("moving") == std::string::npos &&
+       std::chrono::steady_clock::now() < deadline;) {
+    ASSERT_TRUE(gateway.write(robot_at(0.7, true)));
+    std::this_thread::sleep_for(20ms);
+    moving = request(id++, msg::CapturePurpose::fine);
   }
   EXPECT_EQ(moving.status, msg::Status::failed);
   EXPECT_NE(moving.reason.find("moving"), std::string::npos) << moving.reason;
