@@ -742,7 +742,8 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   for (Pose pose : b.candidates) {
     const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
     bool alive = true;
-    // The coarsest level localises least well: the first step down looks further around.
+    // The coarsest level localises least well, along an elongated part's axis worst (its
+    // ends decide there): the first step down looks four pixels around.
     // Tilted, the rigid model fits coarse levels only: the least-squares fit takes over on the
     // finest level of radius <= max_rigid_radius_px.
     const int top = static_cast<int>(model.levels.size()) - 1;
@@ -753,7 +754,7 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
         ++last;
     }
     for (int level = top - 1; level >= last && alive; --level) {
-      alive = track(model, level, level == top - 1 ? 2 : 1, options, pose, b);
+      alive = track(model, level, level == top - 1 ? 4 : 1, options, pose, b);
     }
     pose.level = last;
     if (alive) b.tracked.push_back(pose);
