@@ -19,6 +19,7 @@ namespace detail {
 struct Offset {
   int dx = 0, dy = 0;
   float mx = 0, my = 0;
+  int index = 0;  // dy * row stride + dx in a direction field: one add per point, not a row lookup
 };
 
 // A pose hypothesis on some pyramid level: position in that level's pixels.
@@ -96,9 +97,15 @@ float min_contrast_of(const ShapeModel& model, const SearchOptions& o) {
   return static_cast<float>(o.min_contrast > 0 ? o.min_contrast : model.min_contrast);
 }
 
+// std::lround without the library call (half away from zero, as lround): called for every
+// model point of every pose tried.
+inline int round_to_int(double v) { return static_cast<int>(v + (v >= 0 ? 0.5 : -0.5)); }
+
 // Point order for early termination: spread over the whole model, so that every partial sum
 // stands for the whole model, not for one side of it that another part may cover.
-void make_offsets(const ModelLevel& level, double angle, double scale, std::vector<Offset>& out) {
+void make_offsets(const ModelLevel& level, double angle, double scale, const DirectionField& f,
+                  std::vector<Offset>& out) {
+  const int row = static_cast<int>(f.nx.step1());
   const double c = std::cos(angle), s = std::sin(angle);
   const std::size_t n = level.points.size();
   // A stride near the golden ratio, coprime with n, visits the trained (row-major) points in an
@@ -106,13 +113,14 @@ void make_offsets(const ModelLevel& level, double angle, double scale, std::vect
   std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(0.618 * n));
   while (std::gcd(stride, n) != 1) ++stride;
   out.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t i = (k * stride) % n;
+  std::size_t i = 0;
+  for (std::size_t k = 0; k < n; ++k, i = i + stride >= n ? i + stride - n : i + stride) {
     const auto& p = level.points[i];
     const auto& d = level.directions[i];
-    out[k] = {static_cast<int>(std::lround(scale * (c * p.x - s * p.y))),
-              static_cast<int>(std::lround(scale * (s * p.x + c * p.y))),
-              static_cast<float>(c * d.x - s * d.y), static_cast<float>(s * d.x + c * d.y)};
+    const int dx = round_to_int(scale * (c * p.x - s * p.y));
+    const int dy = round_to_int(scale * (s * p.x + c * p.y));
+    out[k] = {dx, dy, static_cast<float>(c * d.x - s * d.y), static_cast<float>(s * d.x + c * d.y),
+              dy * row + dx};
   }
 }
 
@@ -142,12 +150,6 @@ inline float agreement(float cos_angle, float edge, bool ignore_polarity) {
                          : cos_angle;
 }
 
-// Of a direction-field pixel: 1 where it holds a unit direction, 0 where it holds none.
-inline float edge_at(const DirectionField& f, int x, int y) {
-  const float nx = *f.at_x(x, y), ny = *f.at_y(x, y);
-  return nx * nx + ny * ny;
-}
-
 double level_angle_step(const ModelLevel& level, double scale_max) {
   return std::atan(1.0 / std::max(1.0, level.radius_px * scale_max));
 }
@@ -161,10 +163,13 @@ float score_pose(const DirectionField& f, const std::vector<Offset>& offsets, in
   const float slope = (1 - greediness) * safe_slope + greediness * greedy_slope;
   const float offset = (1 - greediness) * (min_score - 1);
   float sum = 0;
+  const float* px = f.at_x(x, y);
+  const float* py = f.at_y(x, y);
   for (std::size_t j = 0; j < offsets.size(); ++j) {
     const auto& o = offsets[j];
-    const float d = o.mx * *f.at_x(x + o.dx, y + o.dy) + o.my * *f.at_y(x + o.dx, y + o.dy);
-    sum += ignore_polarity ? agreement(d, edge_at(f, x + o.dx, y + o.dy), true) : d;
+    const float vx = px[o.index], vy = py[o.index];
+    const float d = o.mx * vx + o.my * vy;
+    sum += ignore_polarity ? agreement(d, vx * vx + vy * vy, true) : d;
     if ((j & 7) == 7 && sum / n < offset + slope * static_cast<float>(j + 1)) return 0.f;
   }
   return sum / n;
@@ -313,11 +318,13 @@ void score_window(const DirectionField& f, const std::vector<Offset>& offsets, c
         // Safe: the rest could add at most 1 each; greedy: the mean so far must hold up.
         const float safe = need * nf - (nf - kf), greedy = need * kf;
         if (sum < (1 - greediness) * safe + greediness * greedy) continue;
+        const float* px = f.at_x(window.x + i, y);
+        const float* py = f.at_y(window.x + i, y);
         for (std::size_t k = dense; k < n; ++k) {
           const auto& o = offsets[k];
-          const int x = window.x + i;
-          const float d = o.mx * *f.at_x(x + o.dx, y + o.dy) + o.my * *f.at_y(x + o.dx, y + o.dy);
-          sum += ignore_polarity ? agreement(d, edge_at(f, x + o.dx, y + o.dy), true) : d;
+          const float vx = px[o.index], vy = py[o.index];
+          const float d = o.mx * vx + o.my * vy;
+          sum += ignore_polarity ? agreement(d, vx * vx + vy * vy, true) : d;
         }
       }
       scores[i] = sum / nf;
@@ -367,7 +374,7 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
     for (int p = t; p < poses; p += threads) {
       const auto ai = static_cast<std::size_t>(p) % b.angles.size();
       const auto si = static_cast<std::size_t>(p) / b.angles.size();
-      make_offsets(level, b.angles[ai], b.scales[si], worker.offsets);
+      make_offsets(level, b.angles[ai], b.scales[si], f, worker.offsets);
       score_window(f, worker.offsets, window, ignore, threshold, static_cast<float>(o.greediness),
                    worker);
       // Local maxima in position of this (angle, scale); those of neighbouring angles are
@@ -475,7 +482,7 @@ bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o
   Pose best = pose;
   best.score = -1;
   for (int ka = -k_angle; ka <= k_angle; ++ka) {
-    make_offsets(ml, pose.angle + ka * step, pose.scale, b.offsets);
+    make_offsets(ml, pose.angle + ka * step, pose.scale, f, b.offsets);
     best_in_window(f, b.offsets, window, pose.angle + ka * step, pose.scale, ignore, threshold,
                    greediness, best);
   }
@@ -488,7 +495,7 @@ bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o
     for (int ks = -k_scale; ks <= k_scale; ++ks) {
       const double scale = std::clamp(at.scale + ks * scale_step, o.scale_min, o.scale_max);
       if (ks == 0 || scale == at.scale) continue;
-      make_offsets(ml, at.angle, scale, b.offsets);
+      make_offsets(ml, at.angle, scale, f, b.offsets);
       best_in_window(f, b.offsets, around, at.angle, scale, ignore, threshold, greediness, best);
     }
   }
