@@ -8,5 +8,5 @@ binpick_add_library(binpick_grasp SOURCES src/planner.cpp
   PRIVATE_LIBS binpick_geometry)
 if(BINPICK_TESTS)
   binpick_add_test(grasp_planner_test SOURCES tests/planner_test.cpp
-    LIBS binpick_grasp binpick_cell binpick_geometry LABELS unit NEUTRAL TIMEOUT 60)
+    LIBS binpick_grasp binpick_cell binpick_geometry binpick_test_headers LABELS unit NEUTRAL TIMEOUT 60)
 endif()

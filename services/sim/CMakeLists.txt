@@ -28,7 +28,7 @@ if(BINPICK_TESTS)
   binpick_add_test(sim_server_test SOURCES tests/server_test.cpp
     LIBS binpick_sim_controller Threads::Threads LABELS integration NEUTRAL)
   binpick_add_test(sim_world_test SOURCES tests/world_test.cpp
-    LIBS binpick_sim_world LABELS unit NEUTRAL)
+    LIBS binpick_sim_world binpick_test_headers LABELS unit NEUTRAL)
   binpick_add_test(sim_world_topic_test SOURCES tests/world_topic_test.cpp
     LIBS binpick_sim_world_publisher binpick_geometry binpick_test_support
     LABELS integration DOMAINS 1)

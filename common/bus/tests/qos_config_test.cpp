@@ -16,6 +16,7 @@
 
 #include "binpick/bus/qos.hpp"
 #include "binpick/config/config.hpp"
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/testing/temp_dir.hpp"
 
 namespace binpick::bus {
@@ -71,10 +72,8 @@ struct ExpectedProfile {
 };
 
 TEST(ShippedQos, HasEveryProfileWithTheValuesOfTheFile) {
-  const char* source_dir = std::getenv("BINPICK_SOURCE_DIR");
-  ASSERT_NE(source_dir, nullptr) << "BINPICK_SOURCE_DIR is not set (run under ctest)";
   const NoEnvironmentOverrides no_overrides;
-  const auto qos = load_qos_config(std::string(source_dir) + "/config/qos.yaml");
+  const auto qos = load_qos_config(testkit::source_path("config/qos.yaml"));
 
   const std::vector<ExpectedProfile> expected = {
       {.name = "image",

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/testing/temp_dir.hpp"
 
 using namespace binpick;
@@ -119,9 +120,7 @@ TEST(CalibFiles, CameraAndHandEyeFilesReadBack) {
 }
 
 TEST(CalibFiles, ViSPFilesAreReadAsTheyAre) {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  ASSERT_NE(source, nullptr);
-  const std::string dir = std::string(source) + "/../shared/data/visp-eye-in-hand";
+  const std::string dir = testkit::source_path("../shared/data/visp-eye-in-hand");
   const auto c = calib::read_intrinsics(dir + "/franka_camera.xml");
   EXPECT_EQ(c.width, 640);
   EXPECT_EQ(c.height, 480);

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "binpick/calib/calib_io.hpp"
+#include "binpick/testing/source_tree.hpp"
 
 using namespace binpick;
 
@@ -19,12 +20,7 @@ namespace {
 
 constexpr double deg = M_PI / 180;
 
-std::string visp_dir() {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  if (source == nullptr)
-    throw std::runtime_error("BINPICK_SOURCE_DIR is not set (run under ctest)");
-  return std::string(source) + "/../shared/data/visp-eye-in-hand";
-}
+std::string visp_dir() { return testkit::source_path("../shared/data/visp-eye-in-hand"); }
 
 // ViSP's tutorial result on the same data (its README): eMc.
 Eigen::Isometry3d visp_camera_in_flange() {

@@ -10,19 +10,13 @@
 #include "binpick/calib/calibration.hpp"
 #include "binpick/cell/cell_config.hpp"
 #include "binpick/render/renderer.hpp"
+#include "binpick/testing/source_tree.hpp"
 
 using namespace binpick;
 
 namespace {
 
 constexpr double deg = M_PI / 180;
-
-std::string source_dir() {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  if (source == nullptr)
-    throw std::runtime_error("BINPICK_SOURCE_DIR is not set (run under ctest)");
-  return source;
-}
 
 // The twin's true rig: the nominal one of config/cell.yaml perturbed by the sim's seed.
 struct Twin {
@@ -32,7 +26,7 @@ struct Twin {
 
 Twin twin() {
   Twin t;
-  t.cell = cell::load_cell_config(source_dir() + "/config/cell.yaml");
+  t.cell = cell::load_cell_config(testkit::source_path("config/cell.yaml"));
   t.truth =
       geometry::perturbed_rig(t.cell.nominal_rig, t.cell.sim.rig_perturbation, t.cell.sim.seed);
   return t;

@@ -5,15 +5,14 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/testing/temp_dir.hpp"
 
 using namespace binpick;
 
 namespace {
 
-std::string shipped() {
-  return std::string(std::getenv("BINPICK_SOURCE_DIR")) + "/config/cell.yaml";
-}
+std::string shipped() { return testkit::source_path("config/cell.yaml"); }
 
 std::string message_of(const std::string& text) {
   try {

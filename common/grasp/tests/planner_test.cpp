@@ -13,6 +13,7 @@
 #include "binpick/cell/cell_config.hpp"
 #include "binpick/geometry/pose.hpp"
 #include "binpick/sim/pile.hpp"
+#include "binpick/testing/source_tree.hpp"
 
 namespace binpick::grasp {
 namespace {
@@ -21,10 +22,7 @@ constexpr double pi = std::numbers::pi;
 constexpr double mm = 1e-3;
 constexpr double deg = pi / 180;
 
-std::string source(const std::string& relative) {
-  const char* dir = std::getenv("BINPICK_SOURCE_DIR");
-  return std::string(dir ? dir : ".") + "/" + relative;
-}
+std::string source(const std::string& relative) { return testkit::source_path(relative); }
 
 std::shared_ptr<const sim::PartModel> model(const std::string& name) {
   return std::make_shared<const sim::PartModel>(

@@ -11,14 +11,12 @@
 #include <string>
 
 #include "binpick/cell/cell_config.hpp"
+#include "binpick/testing/source_tree.hpp"
 
 namespace binpick::scenes {
 namespace {
 
-std::string source_path(const std::string& relative) {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  return std::string(source ? source : ".") + "/" + relative;
-}
+using testkit::source_path;
 
 sim::PartModel part_model(const std::string& name) {
   return sim::make_part_model(sim::load_part(source_path("config/parts/" + name + ".yaml")));

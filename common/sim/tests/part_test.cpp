@@ -10,6 +10,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/testing/temp_dir.hpp"
 
 namespace binpick::sim {
@@ -19,8 +20,7 @@ constexpr double pi = std::numbers::pi;
 constexpr double mm = 1e-3;
 
 std::string part_path(const std::string& name) {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  return std::string(source ? source : ".") + "/config/parts/" + name + ".yaml";
+  return testkit::source_path("config/parts/" + name + ".yaml");
 }
 
 std::string read_text(const std::string& path) {

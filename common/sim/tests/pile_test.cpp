@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "binpick/testing/source_tree.hpp"
+
 namespace binpick::sim {
 namespace {
 
@@ -17,8 +19,7 @@ const PartModel& model(const std::string& name) {
   static std::map<std::string, PartModel> models;
   auto it = models.find(name);
   if (it == models.end()) {
-    const char* source = std::getenv("BINPICK_SOURCE_DIR");
-    const std::string path = std::string(source ? source : ".") + "/config/parts/" + name + ".yaml";
+    const std::string path = testkit::source_path("config/parts/" + name + ".yaml");
     it = models.emplace(name, make_part_model(load_part(path))).first;
   }
   return it->second;

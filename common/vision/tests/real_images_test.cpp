@@ -14,15 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/vision/shape_model.hpp"
 
 namespace binpick::vision {
 namespace {
 
-std::string data_dir() {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  return std::string(source ? source : ".") + "/../shared/data/pattern-matching-clips";
-}
+std::string data_dir() { return testkit::source_path("../shared/data/pattern-matching-clips"); }
 
 cv::Mat read_grey(const std::string& name) {
   const auto path = data_dir() + "/" + name;

@@ -18,6 +18,7 @@
 #include "binpick/sim/part.hpp"
 #include "binpick/testing/env.hpp"
 #include "gateway.hpp"
+#include "protocol_pose.hpp"
 #include "world.hpp"
 
 using namespace binpick;
@@ -26,15 +27,11 @@ using sim::testing_gateway::Gateway;
 
 namespace {
 
+using sim::testing::to_pose;
+
 // The pile of the world tests (seed 3, 4 wheel hubs in the reference cell's bin): its top part
 // lies face up and is picked from above without touching the others.
 constexpr int kParts = 4;
-
-protocol::Pose to_pose(const Eigen::Isometry3d& pose) {
-  const Eigen::Quaterniond q(pose.linear());
-  const Eigen::Vector3d t = pose.translation();
-  return {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
-}
 
 class SimProcess : public ::testing::Test {
  protected:

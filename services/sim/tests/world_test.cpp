@@ -12,17 +12,18 @@
 #include <variant>
 #include <vector>
 
+#include "binpick/testing/source_tree.hpp"
 #include "collision.hpp"
 #include "controller.hpp"
+#include "protocol_pose.hpp"
 
 namespace binpick::sim {
 namespace {
 
+using sim::testing::to_pose;
+
 // The shipped part file, from the source tree ctest names (the build tree may be anywhere).
-std::string wheel_hub() {
-  const char* source = std::getenv("BINPICK_SOURCE_DIR");
-  return std::string(source ? source : ".") + "/config/parts/wheel_hub.yaml";
-}
+std::string wheel_hub() { return testkit::source_path("config/parts/wheel_hub.yaml"); }
 
 // The reference cell's bin: its floor centre 0.65 m in front of the robot.
 Bin cell_bin() {
@@ -36,12 +37,6 @@ PileOptions small_pile() {
   options.part_count = 4;
   options.seed = 3;
   return options;
-}
-
-protocol::Pose to_pose(const Eigen::Isometry3d& pose) {
-  const Eigen::Quaterniond q(pose.linear());
-  const Eigen::Vector3d t = pose.translation();
-  return {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
 }
 
 // The flange pose that puts the TCP at `tcp`, tool pointing down.

@@ -11,6 +11,7 @@
 #include "binpick/geometry/pose.hpp"
 #include "binpick/testing/env.hpp"
 #include "controller.hpp"
+#include "protocol_pose.hpp"
 #include "world.hpp"
 #include "world_publisher.hpp"
 
@@ -19,13 +20,9 @@ using namespace std::chrono_literals;
 
 namespace {
 
-constexpr int kParts = 3;
+using sim::testing::to_pose;
 
-protocol::Pose to_pose(const Eigen::Isometry3d& pose) {
-  const Eigen::Quaterniond q(pose.linear());
-  const Eigen::Vector3d t = pose.translation();
-  return {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()};
-}
+constexpr int kParts = 3;
 
 class WorldTopic : public ::testing::Test {
  protected:

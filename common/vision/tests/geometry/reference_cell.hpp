@@ -15,16 +15,13 @@
 
 #include "binpick/cell/cell_config.hpp"
 #include "binpick/sim/part.hpp"
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/vision/object_frame.hpp"
 
 namespace binpick::vision::testing {
 
 // A file of the source tree; ctest sets BINPICK_SOURCE_DIR (cmake/Binpick.cmake).
-inline std::string source_path(const std::string& relative) {
-  const char* root = std::getenv("BINPICK_SOURCE_DIR");
-  if (!root) throw std::runtime_error("BINPICK_SOURCE_DIR is not set; run the test with ctest");
-  return std::string(root) + "/" + relative;
-}
+using testkit::source_path;
 
 inline const cell::CellConfig& reference_cell() {
   static const cell::CellConfig cell = cell::load_cell_config(source_path("config/cell.yaml"));
