@@ -3,6 +3,9 @@
 # [rx, ry, rz] with R = Rz(rz) * Ry(ry) * Rx(rx) (fixed axes), in the robot base frame
 # unless said otherwise. This file is the reference cell of DESIGN §7.
 cell_id: cell-1
+# What `binpick cell prepare` measures and registers, and the sequencer's journal (relative
+# paths from the working directory; the services' --data overrides it).
+data_folder: cell-data
 
 bin:
   inner_size_mm: [500, 380]

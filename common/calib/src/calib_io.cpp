@@ -47,15 +47,6 @@ void emit_camera(YAML::Emitter& out, const char* key, const geometry::CameraMode
   out << YAML::EndMap;
 }
 
-void emit_pose(YAML::Emitter& out, const char* key, const Eigen::Isometry3d& pose) {
-  const Eigen::Vector3d t = pose.translation();
-  const Eigen::Vector3d r = rotation_vector(pose.linear());
-  out << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  emit_vector(out, "t_m", t.data(), 3);
-  emit_vector(out, "rvec_rad", r.data(), 3);
-  out << YAML::EndMap;
-}
-
 void save(const std::string& path, YAML::Emitter& out) {
   out << YAML::EndMap;
   std::ofstream file(path);
@@ -96,18 +87,6 @@ geometry::CameraModel parse_camera(const Value& v) {
   const auto d = m.required("distortion").as_numbers(5, -100, 100);
   std::copy(d.begin(), d.end(), c.distortion.begin());
   return c;
-}
-
-Eigen::Isometry3d parse_pose(const Value& v) {
-  const Map m = v.as_map({"t_m", "rvec_rad"});
-  const auto t = m.required("t_m").as_numbers(3, -100, 100);
-  const Value rv = m.required("rvec_rad");
-  const auto r = rv.as_numbers(3, -2 * M_PI, 2 * M_PI);
-  const Eigen::Vector3d rvec(r[0], r[1], r[2]);
-  if (rvec.norm() > M_PI + 1e-6) {
-    rv.fail("a rotation vector longer than pi (" + std::to_string(rvec.norm()) + " rad)");
-  }
-  return pose_from_rotation_vector({t[0], t[1], t[2]}, rvec);
 }
 
 // `calibration:` holds how the file was made; its keys are checked, its values not used.
@@ -171,6 +150,27 @@ struct Xml {
 };
 
 }  // namespace
+
+void emit_pose(YAML::Emitter& out, const char* key, const Eigen::Isometry3d& pose) {
+  const Eigen::Vector3d t = pose.translation();
+  const Eigen::Vector3d r = rotation_vector(pose.linear());
+  out << YAML::Key << key << YAML::Value << YAML::BeginMap;
+  emit_vector(out, "t_m", t.data(), 3);
+  emit_vector(out, "rvec_rad", r.data(), 3);
+  out << YAML::EndMap;
+}
+
+Eigen::Isometry3d parse_pose(const Value& v) {
+  const Map m = v.as_map({"t_m", "rvec_rad"});
+  const auto t = m.required("t_m").as_numbers(3, -100, 100);
+  const Value rv = m.required("rvec_rad");
+  const auto r = rv.as_numbers(3, -2 * M_PI, 2 * M_PI);
+  const Eigen::Vector3d rvec(r[0], r[1], r[2]);
+  if (rvec.norm() > M_PI + 1e-6) {
+    rv.fail("a rotation vector longer than pi (" + std::to_string(rvec.norm()) + " rad)");
+  }
+  return pose_from_rotation_vector({t[0], t[1], t[2]}, rvec);
+}
 
 void write_camera_file(const std::string& path, const geometry::CameraModel& camera,
                        const CalibrationSummary& summary) {

@@ -92,10 +92,14 @@ SimErrorModel read_sim(const Value& v) {
 }  // namespace
 
 CellConfig parse_cell_config(const Value& document) {
-  const Map m = document.as_map({"cell_id", "bin", "camera", "poses", "sim"});
+  const Map m = document.as_map({"cell_id", "data_folder", "bin", "camera", "poses", "sim"});
   CellConfig cell;
   cell.cell_id = m.required("cell_id").as_string();
   if (cell.cell_id.empty()) m.required("cell_id").fail("expected a non-empty cell id");
+  if (const auto d = m.optional("data_folder")) {
+    cell.data_folder = d->as_string();
+    if (cell.data_folder.empty()) d->fail("expected a folder");
+  }
   cell.bin = read_bin(m.required("bin"));
   cell.nominal_rig = read_camera(m.required("camera"));
   if (const auto p = m.optional("poses")) {

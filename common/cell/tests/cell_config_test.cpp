@@ -78,7 +78,7 @@ TEST(CellConfig, MinimalFileTakesDefaults) {
 
 TEST(CellConfig, BadValuesNameFileLineKeyAndProblem) {
   EXPECT_EQ(message_of(std::string(minimal) + "colour: red\n"),
-            "cell.yaml:5: colour: unknown key (expected one of cell_id, bin, camera, poses, sim)");
+            "cell.yaml:5: colour: unknown key (expected one of cell_id, data_folder, bin, camera, poses, sim)");
   EXPECT_EQ(message_of(
                 std::string(minimal).replace(std::string(minimal).find("[500, 380]"), 10, "[500]")),
             "cell.yaml:2: bin.inner_size_mm: expected a list of 2 numbers, got 1");

@@ -42,6 +42,8 @@ std::string common_usage() {
   --cell FILE         cell configuration (default config/cell.yaml)
   --domain D          DDS domain, 0 <= D <= 232 (default 0)
   --cell-id ID        overrides the cell file's cell_id
+  --data DIR          the cell data folder (calibration, registered parts, journal;
+                      default: the cell file's data_folder)
   --instance NAME     this instance's name in Heartbeat, ServiceStatus and logs
   --log-level L       debug, info, warn or error (default info)
   --help              this text
@@ -74,6 +76,9 @@ CommonOptions parse_args(const Description& description, const std::vector<std::
       o.cell_path = reader.value();
     } else if (reader.is("--domain")) {
       o.domain = static_cast<int>(reader.integer(0, 232));
+    } else if (reader.is("--data")) {
+      o.data_folder = reader.value();
+      if (o.data_folder.empty()) reader.fail("--data: expected a folder");
     } else if (reader.is("--cell-id")) {
       o.cell_id = reader.value();
       if (o.cell_id.empty()) reader.fail("--cell-id: expected a non-empty id");
@@ -100,6 +105,10 @@ std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::system_clock::now().time_since_epoch())
       .count();
+}
+
+cell::CellData Runtime::data() const {
+  return cell::CellData(options_.data_folder.empty() ? cell_.data_folder : options_.data_folder);
 }
 
 Runtime::Runtime(const Description& description, const CommonOptions& options,

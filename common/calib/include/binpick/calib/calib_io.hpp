@@ -15,7 +15,16 @@
 #include "binpick/config/config.hpp"
 #include "binpick/geometry/camera.hpp"
 
+namespace YAML {
+class Emitter;
+}
+
 namespace binpick::calib {
+
+// A pose as every binpick data file writes it: `key: {t_m: [x, y, z], rvec_rad: [rx, ry, rz]}`
+// into an open map, and read back (ConfigError for a bad value).
+void emit_pose(YAML::Emitter& out, const char* key, const Eigen::Isometry3d& pose);
+Eigen::Isometry3d parse_pose(const config::Value& value);
 
 // What a file says about how it was made; informative, not used by consumers.
 struct CalibrationSummary {

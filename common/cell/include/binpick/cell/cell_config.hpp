@@ -29,6 +29,9 @@ struct SimErrorModel {
 
 struct CellConfig {
   std::string cell_id;
+  // The cell data folder (cell_data.hpp): calibration, registrations, journal; a relative
+  // path is taken from the working directory.
+  std::string data_folder = "cell-data";
   sim::Bin bin;
   geometry::StereoRig nominal_rig;
   WorkingPoses poses;

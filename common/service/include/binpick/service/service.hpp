@@ -24,6 +24,7 @@
 
 #include "binpick/bus/bus.hpp"
 #include "binpick/cell/cell_config.hpp"
+#include "binpick/cell/cell_data.hpp"
 #include "binpick/config/args.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/log/log.hpp"
@@ -44,6 +45,7 @@ struct Description {
 struct CommonOptions {
   std::string config_path;  // --config: the service's settings file; empty: built-in defaults
   std::string cell_path;    // --cell: config/cell.yaml by default
+  std::string data_folder;  // --data: overrides the cell file's data_folder
   int domain = 0;           // --domain
   std::string cell_id;      // --cell-id: overrides the cell file's
   std::string instance;     // --instance: "<service>-1" by default
@@ -89,6 +91,8 @@ class Runtime {
   bus::Participant& participant() { return participant_; }
   const cell::CellConfig& cell() const { return cell_; }
   const std::string& cell_id() const { return cell_.cell_id; }
+  // The cell data folder: --data, else the cell file's data_folder.
+  cell::CellData data() const;
   const std::string& instance() const { return instance_; }
   const CommonOptions& options() const { return options_; }
   // The header of a sample this service writes now.
