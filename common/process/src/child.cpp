@@ -8,17 +8,36 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 #include <thread>
 
 namespace binpick::process {
 
-Child::Child(const std::string& path, const std::vector<std::string>& args) {
+namespace {
+
+int exit_code(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+}  // namespace
+
+Child::Child(const std::string& path, const std::vector<std::string>& args)
+    : Child(path, args, std::string()) {}
+
+Child::Child(const std::string& path, const std::vector<std::string>& args,
+             const std::string& output_file) {
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe2 failed");
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+  if (output_file.empty()) {
+    posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+  } else {
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, output_file.c_str(),
+                                     O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  }
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(path.c_str()));
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
@@ -28,7 +47,7 @@ Child::Child(const std::string& path, const std::vector<std::string>& args) {
   close(fds[1]);
   if (rc != 0) {
     close(fds[0]);
-    throw std::runtime_error("cannot start " + path);
+    throw std::runtime_error("cannot start " + path + ": " + std::strerror(rc));
   }
   stdout_fd_ = fds[0];
 }
@@ -86,12 +105,26 @@ std::optional<int> Child::wait_exit(std::chrono::milliseconds timeout) {
     const auto r = waitpid(pid_, &status, WNOHANG);
     if (r == pid_) {
       pid_ = -1;
-      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      return exit_code(status);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   kill_hard();
   return std::nullopt;
+}
+
+std::optional<int> Child::poll_exit() {
+  if (pid_ <= 0) return std::nullopt;
+  int status = 0;
+  if (waitpid(pid_, &status, WNOHANG) != pid_) return std::nullopt;
+  pid_ = -1;
+  return exit_code(status);
+}
+
+std::optional<int> Child::terminate(std::chrono::milliseconds grace) {
+  if (pid_ <= 0) return std::nullopt;
+  ::kill(pid_, SIGTERM);
+  return wait_exit(grace);
 }
 
 void clean_shared_memory() {

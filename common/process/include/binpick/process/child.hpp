@@ -15,7 +15,12 @@ namespace binpick::process {
 class Child {
  public:
   // Starts `path` with `args`; its stdout is readable with read_line(), stderr is inherited.
+  // Throws std::runtime_error naming `path` when it cannot be started.
   Child(const std::string& path, const std::vector<std::string>& args);
+  // The same with stdout and stderr appended to `output_file` (a service's log; read_line
+  // then has nothing to read).
+  Child(const std::string& path, const std::vector<std::string>& args,
+        const std::string& output_file);
   ~Child();  // kills the child if it still runs
   Child(const Child&) = delete;
   Child& operator=(const Child&) = delete;
@@ -28,6 +33,11 @@ class Child {
   void kill_hard();
   // Waits for the child to exit; its exit code, or nullopt on timeout (then it is killed).
   std::optional<int> wait_exit(std::chrono::milliseconds timeout);
+  // Without waiting: the exit code (128 + signal when killed) if the child has ended.
+  std::optional<int> poll_exit();
+  // SIGTERM, then SIGKILL once `grace` has passed; the exit code if it ended within it.
+  std::optional<int> terminate(std::chrono::milliseconds grace);
+  bool running() const { return pid_ > 0; }
   pid_t pid() const { return pid_; }
 
  private:
