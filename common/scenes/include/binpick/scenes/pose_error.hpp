@@ -1,0 +1,21 @@
+// How far an estimated part pose is from the truth, the way the issues score the pipeline:
+// the part frame's origin distance, and the smallest rotation between the two frames over
+// the part's rotational symmetry about its z axis (a hub turned by 72° is the same hub).
+// For scoring only: the truth comes from the simulation, never into the pipeline.
+#pragma once
+
+#include <Eigen/Geometry>
+
+namespace binpick::scenes {
+
+struct PoseError {
+  double position = 0;  // [m]
+  double angle = 0;     // [rad]
+};
+
+// `symmetry`: n-fold about the part's z (1: none); 0: any angle about z (only the tilt of the
+// axis counts).
+PoseError pose_error(const Eigen::Isometry3d& estimated, const Eigen::Isometry3d& truth,
+                     int symmetry);
+
+}  // namespace binpick::scenes
