@@ -6,6 +6,10 @@ cell_id: cell-1
 # What `binpick cell prepare` measures and registers, and the sequencer's journal (relative
 # paths from the working directory; the services' --data overrides it).
 data_folder: cell-data
+# The robot controller the gateway talks to: sim (binpick cell prepare and run start
+# binpick-sim, the twin of DESIGN §7), {host: 192.168.0.10, port: 30700} over TCP, or
+# {serial: /dev/ttyUSB0, baud: 460800}.
+controller: sim
 
 bin:
   inner_size_mm: [500, 380]

@@ -64,6 +64,22 @@ geometry::StereoRig read_camera(const Value& v) {
   return rig;
 }
 
+ControllerLink read_controller(const Value& v) {
+  ControllerLink c;
+  if (!v.is_map()) {
+    if (v.as_string() == "sim") return c;
+    v.fail("expected sim, {host: H, port: P} or {serial: DEVICE, baud: B}");
+  }
+  const Map m = v.as_map({"host", "port", "serial", "baud"});
+  c.sim = false;
+  c.host = m.get("host", c.host);
+  c.port = static_cast<int>(m.get("port", std::int64_t{c.port}, 1, 65535));
+  c.serial = m.get("serial", c.serial);
+  c.baud = static_cast<int>(m.get("baud", std::int64_t{c.baud}, 1200, 4000000));
+  if (c.host.empty() && c.serial.empty()) v.fail("expected sim, a host or a serial device");
+  return c;
+}
+
 SimErrorModel read_sim(const Value& v) {
   const Map m =
       v.as_map({"seed", "rig_perturbation", "image_noise_grey", "blur_sigma_px", "supersampling",
@@ -92,7 +108,8 @@ SimErrorModel read_sim(const Value& v) {
 }  // namespace
 
 CellConfig parse_cell_config(const Value& document) {
-  const Map m = document.as_map({"cell_id", "data_folder", "bin", "camera", "poses", "sim"});
+  const Map m =
+      document.as_map({"cell_id", "data_folder", "controller", "bin", "camera", "poses", "sim"});
   CellConfig cell;
   cell.cell_id = m.required("cell_id").as_string();
   if (cell.cell_id.empty()) m.required("cell_id").fail("expected a non-empty cell id");
@@ -100,6 +117,7 @@ CellConfig parse_cell_config(const Value& document) {
     cell.data_folder = d->as_string();
     if (cell.data_folder.empty()) d->fail("expected a folder");
   }
+  if (const auto c = m.optional("controller")) cell.controller = read_controller(*c);
   cell.bin = read_bin(m.required("bin"));
   cell.nominal_rig = read_camera(m.required("camera"));
   if (const auto p = m.optional("poses")) {

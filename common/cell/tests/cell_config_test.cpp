@@ -74,11 +74,28 @@ TEST(CellConfig, MinimalFileTakesDefaults) {
   EXPECT_DOUBLE_EQ(cell.poses.fine_distance, 0.5);
   EXPECT_EQ(cell.sim.seed, 1u);
   EXPECT_DOUBLE_EQ(cell.bin.wall_thickness, 0.01);
+  EXPECT_TRUE(cell.controller.sim);
+  EXPECT_EQ(cell.data_folder, "cell-data");
+}
+
+TEST(CellConfig, ControllerIsTheSimOrARealLink) {
+  const auto tcp = cell::parse_cell_config(config::load_string(
+      std::string(minimal) + "controller: {host: 10.0.0.7, port: 30800}\n", "cell.yaml"));
+  EXPECT_FALSE(tcp.controller.sim);
+  EXPECT_EQ(tcp.controller.host, "10.0.0.7");
+  EXPECT_EQ(tcp.controller.port, 30800);
+  const auto serial = cell::parse_cell_config(config::load_string(
+      std::string(minimal) + "controller: {serial: /dev/ttyUSB0}\n", "cell.yaml"));
+  EXPECT_EQ(serial.controller.serial, "/dev/ttyUSB0");
+  EXPECT_EQ(
+      message_of(std::string(minimal) + "controller: robot\n"),
+      "cell.yaml:5: controller: expected sim, {host: H, port: P} or {serial: DEVICE, baud: B}");
 }
 
 TEST(CellConfig, BadValuesNameFileLineKeyAndProblem) {
   EXPECT_EQ(message_of(std::string(minimal) + "colour: red\n"),
-            "cell.yaml:5: colour: unknown key (expected one of cell_id, data_folder, bin, camera, poses, sim)");
+            "cell.yaml:5: colour: unknown key (expected one of cell_id, data_folder, controller, "
+            "bin, camera, poses, sim)");
   EXPECT_EQ(message_of(
                 std::string(minimal).replace(std::string(minimal).find("[500, 380]"), 10, "[500]")),
             "cell.yaml:2: bin.inner_size_mm: expected a list of 2 numbers, got 1");

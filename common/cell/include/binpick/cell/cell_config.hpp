@@ -27,11 +27,21 @@ struct SimErrorModel {
   double robot_repeatability_rad = 0.01 * 3.14159265358979 / 180;
 };
 
+// The robot controller the gateway talks to.
+struct ControllerLink {
+  bool sim = true;                 // binpick-sim, started by `binpick cell run` and `cell prepare`
+  std::string host = "127.0.0.1";  // TCP (sim: the port is chosen when it starts)
+  int port = 30700;
+  std::string serial;  // non-empty: this serial device instead of TCP
+  int baud = 460800;
+};
+
 struct CellConfig {
   std::string cell_id;
   // The cell data folder (cell_data.hpp): calibration, registrations, journal; a relative
   // path is taken from the working directory.
   std::string data_folder = "cell-data";
+  ControllerLink controller;
   sim::Bin bin;
   geometry::StereoRig nominal_rig;
   WorkingPoses poses;

@@ -59,6 +59,9 @@ class Value {
   // A map whose keys must all be in `allowed`.
   Map as_map(std::initializer_list<std::string_view> allowed) const;
 
+  // For keys that take either a word or a map.
+  bool is_map() const { return node_.IsMap(); }
+
   [[noreturn]] void fail(const std::string& problem) const;
   const std::string& key_path() const { return key_path_; }
   const std::string& file() const { return file_; }
