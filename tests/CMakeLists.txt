@@ -7,3 +7,4 @@ binpick_add_library(binpick_test_support
   PUBLIC_LIBS binpick_test_headers binpick_msg binpick_bus_api binpick_process GTest::gtest)
 
 add_subdirectory(bus)
+add_subdirectory(e2e)

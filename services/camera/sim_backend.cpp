@@ -45,19 +45,30 @@ Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::ui
     meshes.push_back({&m.mesh, geometry::from_msg(p.pose), static_cast<std::uint16_t>(p.id + 1),
                       m.part.look.albedo});
   }
+  // binpick-sim's calibration scene: its chessboard lies in the bin.
+  std::vector<render::Chessboard> boards;
+  if (world->target_inner_cols > 0) {
+    boards.push_back({.inner_cols = static_cast<int>(world->target_inner_cols),
+                      .inner_rows = static_cast<int>(world->target_inner_rows),
+                      .square_m = world->target_square,
+                      .pose = geometry::from_msg(world->target_pose)});
+  }
   const Eigen::Isometry3d left_pose = flange * rig_.left_in_flange;
   const Eigen::Isometry3d right_pose = left_pose * rig_.right_in_left;
 
   const double floor_distance = (left_pose.translation() - cell_.bin.pose.translation()).norm();
   auto options = scene_.options(look ? look->part.look : sim::Look{}, floor_distance);
+  // A printed target is matte; the renderer's one highlight setting would wash its dark
+  // squares out to mid grey.
+  if (!boards.empty()) options.specular = 0;
   if (!renderer_) renderer_ = std::make_unique<render::Renderer>();
   Images out;
   try {
     options.noise_seed = seed * 2;
-    out.left = renderer_->render(rig_.left, left_pose, meshes, {}, options).grey;
+    out.left = renderer_->render(rig_.left, left_pose, meshes, boards, options).grey;
     if (stereo) {
       options.noise_seed = seed * 2 + 1;
-      out.right = renderer_->render(rig_.right, right_pose, meshes, {}, options).grey;
+      out.right = renderer_->render(rig_.right, right_pose, meshes, boards, options).grey;
     }
   } catch (const std::invalid_argument& e) {
     throw CaptureError(std::string("render: ") + e.what());

@@ -2,9 +2,12 @@ find_package(nlohmann_json REQUIRED)
 find_package(Eigen3 REQUIRED)
 binpick_find_opencv(imgcodecs)
 binpick_find_opencv(imgproc)
+binpick_find_opencv(calib3d)
 binpick_add_executable(binpick SOURCES main.cpp bench_transport.cpp sim_render.cpp bench_detector.cpp
-  pattern_verbs.cpp calibrate_verbs.cpp
-  LIBS binpick_process binpick_cell binpick_render binpick_scenes binpick_vision binpick_calib opencv::imgproc opencv::imgcodecs
+  pattern_verbs.cpp calibrate_verbs.cpp cell_processes.cpp cell_prepare.cpp cell_run.cpp
+  cell_control_verbs.cpp
+  LIBS binpick_process binpick_cell binpick_render binpick_scenes binpick_vision binpick_calib
+    binpick_pose opencv::imgproc opencv::imgcodecs opencv::calib3d
     nlohmann_json::nlohmann_json)
 target_compile_definitions(binpick_objects PRIVATE BINPICK_VERSION="${PROJECT_VERSION}")
 if(BINPICK_TESTS)
@@ -13,5 +16,21 @@ if(BINPICK_TESTS)
     LABELS unit)
   foreach(vendor IN LISTS BINPICK_VENDORS)
     add_dependencies(cli_test.${vendor} binpick.${vendor})
+  endforeach()
+  # The cell control verbs on their own, against a fake sequencer.
+  binpick_add_test(cell_control_test SOURCES tests/cell_control_test.cpp cell_control_verbs.cpp
+    LIBS binpick_test_support binpick_cell LABELS unit DOMAINS 2)
+  target_include_directories(cell_control_test_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  binpick_add_test(cell_prepare_cli_test SOURCES tests/cell_prepare_cli_test.cpp
+    LIBS binpick_test_support LABELS unit)
+  # The whole preparatory stage on the simulated cell: binpick starts this flavour's sim,
+  # gateway and camera itself.
+  binpick_add_test(cell_prepare_test SOURCES tests/cell_prepare_test.cpp
+    LIBS binpick_test_support binpick_cell binpick_calib binpick_sim_world nlohmann_json::nlohmann_json
+    LABELS integration DOMAINS 1 TIMEOUT 300)
+  foreach(vendor IN LISTS BINPICK_VENDORS)
+    add_dependencies(cell_prepare_cli_test.${vendor} binpick.${vendor})
+    add_dependencies(cell_prepare_test.${vendor} binpick.${vendor} binpick-sim.${vendor}
+      binpick-robot-gateway.${vendor} binpick-camera.${vendor})
   endforeach()
 endif()

@@ -5,6 +5,9 @@
 //   binpick register pattern --image F --roi x,y,w,h [--mask F] --out MODEL [--name N] ...
 //   binpick match --model MODEL[,MODEL...] --image F [--json FILE] [--draw FILE.png] ...
 //   binpick calibrate camera|stereo|hand-eye ... --board COLSxROWS --square MM --out FILE.yaml
+//   binpick cell prepare [--config cell.yaml] [--data DIR] [--parts NAME,...] ...
+//   binpick cell start|pause|resume|stop|ack [--cell FILE] [--domain D]
+//   binpick cell run [--config cell.yaml] [--data DIR] [--parts N] [--json FILE] ...
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
@@ -18,6 +21,9 @@
 #include "binpick/config/config.hpp"
 #include "binpick/log/log.hpp"
 #include "calibrate_verbs.hpp"
+#include "cell_control_verbs.hpp"
+#include "cell_prepare.hpp"
+#include "cell_run.hpp"
 #include "pattern_verbs.hpp"
 #include "sim_render.hpp"
 
@@ -46,6 +52,22 @@ verbs:
   calibrate stereo  both cameras and their extrinsics from chessboard image pairs
   calibrate hand-eye  the camera's pose in the flange from chessboard images and the
                     robot's flange poses (AX = XB, then reprojection-error refinement)
+
+  cell prepare      the preparatory stage in the simulated cell, with the robot and the
+                    camera as a user has them: starts binpick-sim, the robot gateway and the
+                    camera; calibration stations over a chessboard, stereo and hand-eye
+                    calibration; then per part the reference part alone in the bin: its
+                    overview and fine models, reference pose and taught grasps; writes
+                    them to the cell data folder (never reads the simulation's truth)
+
+  cell run          the whole cell, every service its own supervised process (and binpick-sim
+                    when the cell's controller is the sim): empties the bin, prints a line
+                    per pick (score, pose error against the sim's truth, grasp, compute
+                    times) and a summary, then stops everything
+
+  cell start|pause|resume|stop|ack  the operator's control of a running cell's
+                    sequencer: start a run, pause after the current motion, resume, stop
+                    cleanly, acknowledge a fault stop (nothing moves until then)
 
   match             finds saved models in an image: one line per match (model, x, y, angle,
                     scale, score, standard errors), the best model per location wins
@@ -80,6 +102,46 @@ options of calibrate camera|stereo|hand-eye (globs are quoted; files pair by sor
   --intrinsics FILE a camera or stereo file of calibrate (a stereo file's left camera), or
                     ViSP's camera XML (.xml)
   --method M        the closed form of AX = XB (default park)
+
+options of cell run (after binpick cell prepare):
+  --config FILE     the cell (default config/cell.yaml of this installation); a service's
+                    settings file, if any, is <service>.yaml beside it
+  --data DIR        the cell data folder (default: the cell file's data_folder); the
+                    services' logs go to DIR/logs/<service>.log
+  --part NAME       sim: the part of the pile (default wheel_hub)
+  --parts N         sim: parts in the pile (default 20)
+  --seed S          sim: pile seed (default 1)
+  --time-scale X    sim: motions X times faster than real (default 1)
+  --flavour S=V,... run service S (sim, robot-gateway, camera, detector, pose-estimator,
+                    grasp-planner, sequencer) of DDS flavour V (fastdds or cyclonedds);
+                    default: this binary's
+  --domain D        DDS domain of the cell (default 0)
+  --timeout S       stop the run after S seconds (default 3600)
+  --log-level L     of the services (default info)
+  --json FILE       also write the summary: parts, picked, not_pickable, attempts,
+                    failures, collisions, pose_error_mm/deg, stage_ms, cycle_s
+  exit status: 0 the bin finished (empty, or only parts none can pick), 1 a fault, a
+  collision or the timeout stopped it, 2 a setup error
+
+options of cell prepare:
+  --config FILE     the cell (default config/cell.yaml of this installation)
+  --data DIR        the cell data folder to write (default: the cell file's data_folder):
+                    calibration/stereo.yaml, hand_eye.yaml, captures/ (every station's pair
+                    and flange pose, for binpick calibrate), parts/NAME/registration.yaml
+                    and the models it names
+  --parts NAME,...  the parts to register, config/parts/NAME.yaml (default wheel_hub)
+  --no-parts        calibrate only
+  --no-calibration  register only, with the data folder's calibration
+  --board COLSxROWS the chessboard binpick-sim lays in the bin (default 11x8)
+  --square MM       its square size (default 12)
+  --stations N      calibration stations, the first N of 33, 4-33 (default 33: 15 stereo
+                    pairs, then 9 views over each camera's image, borders and corners)
+  --domain D        DDS domain of the started processes (default 0)
+  --time-scale X    binpick-sim's motions X times faster than real (default 20)
+  --seed S          binpick-sim's seed: where the target and the part lie, robot errors
+                    (default 1)
+  --json FILE       also write the figures (calibration, registrations) as JSON
+  --log-level L     of this tool and the processes it starts (default warn)
 
 options of register pattern:
   --image F         the training image (read as 8-bit grey; required)
@@ -258,7 +320,7 @@ int sim_render(ArgReader args) {
 int main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
-    std::cout << usage;
+    std::cout << usage << "\n" << binpick::cli::cell_control_usage;
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "--version") {
@@ -285,6 +347,14 @@ int main(int argc, char** argv) {
       if (args[1] == "camera") return binpick::cli::calibrate_camera(rest);
       if (args[1] == "stereo") return binpick::cli::calibrate_stereo(rest);
       if (args[1] == "hand-eye") return binpick::cli::calibrate_hand_eye(rest);
+    }
+    if (args.size() >= 2 && args[0] == "cell") {
+      const ArgReader rest("binpick", {args.begin() + 2, args.end()});
+      if (args[1] == "prepare") return binpick::cli::cell_prepare(rest);
+      if (args[1] == "run") return binpick::cli::cell_run(rest);
+      if (binpick::cli::is_cell_control_verb(args[1])) {
+        return binpick::cli::cell_control(args[1], rest);
+      }
     }
     if (args[0] == "match") {
       return binpick::cli::match_patterns(ArgReader("binpick", {args.begin() + 1, args.end()}));

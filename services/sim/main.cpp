@@ -43,6 +43,19 @@ flange, gripper, held part) at every change, and at 50 Hz while the flange moves
 options (each overrides the settings file):
   --config FILE       settings file (YAML, every key optional; see below)
   --cell FILE         cell configuration: bin and cell id (default config/cell.yaml)
+  --scene S           what lies in the bin (default pile):
+                        pile         --parts parts of --part dropped and settled (Bullet)
+                        calibration  a chessboard target on the floor, no parts: the target
+                                     is face up, within 20 mm of the floor's centre and
+                                     turned by up to 10 deg (seeded by --seed)
+                        reference    one --part lying flat on its bottom face within 30 mm
+                                     of the floor's centre, at a seeded angle
+                      still scenes (calibration, reference) have no physics: a released
+                      part leaves the world
+  --target COLSxROWS  the calibration target's inner corners (default 11x8; COLS != ROWS)
+  --target-square MM  its square size in millimetres (default 12: with its white frame the
+                      board is 168 x 132 mm, whole in both cameras of the reference cell's rig
+                      from 0.6 m up with its long side along the images' y)
   --part NAME         part of the pile, config/parts/NAME.yaml (default wheel_hub)
   --parts N           parts in the pile, 1 <= N <= 200 (default 20)
   --domain D          DDS domain of sim/World, 0 <= D <= 232 (default 0)
@@ -59,6 +72,8 @@ options (each overrides the settings file):
   --version           the version
 
 settings file (SI units unless the key says otherwise):
+  scene: pile                                              # pile, calibration or reference
+  target: {inner_corners: [11, 8], square_mm: 12}         # the calibration scene's board
   port: 30700
   time_scale: 1
   seed: 1
@@ -76,7 +91,13 @@ settings file (SI units unless the key says otherwise):
 Start-up errors exit with status 2 and one line on stderr.
 )";
 
+enum class Scene { pile, calibration, reference };
+
 struct Settings {
+  Scene scene = Scene::pile;
+  int target_cols = 11;
+  int target_rows = 8;
+  double target_square = 0.012;  // m
   binpick::sim::ControllerConfig controller;
   binpick::sim::ServerConfig server;
   binpick::sim::WorldConfig world;
@@ -99,8 +120,23 @@ Eigen::Vector3d vector3(const binpick::config::Value& value) {
 // ServerConfig. The controller checks the values as a whole (check()).
 void load_settings(const std::string& path, Settings& s) {
   const auto file = binpick::config::load_file(path);
-  const auto top = file.as_map({"port", "time_scale", "seed", "error_model", "workspace", "limits",
-                                "home", "gripper", "link_timeout", "world"});
+  const auto top = file.as_map({"scene", "target", "port", "time_scale", "seed", "error_model",
+                                "workspace", "limits", "home", "gripper", "link_timeout", "world"});
+  if (const auto v = top.optional("scene")) {
+    s.scene = static_cast<Scene>(v->as_choice({"pile", "calibration", "reference"}));
+  }
+  if (const auto v = top.optional("target")) {
+    const auto m = v->as_map({"inner_corners", "square_mm"});
+    if (const auto corners = m.optional("inner_corners")) {
+      const auto n = corners->as_numbers(2, 2, 100);
+      if (n[0] != std::floor(n[0]) || n[1] != std::floor(n[1]) || n[0] == n[1]) {
+        corners->fail("expected two different whole numbers of inner corners");
+      }
+      s.target_cols = static_cast<int>(n[0]);
+      s.target_rows = static_cast<int>(n[1]);
+    }
+    s.target_square = m.get("square_mm", s.target_square * 1e3, 1, 200) * 1e-3;
+  }
   auto& c = s.controller;
   s.server.port = static_cast<std::uint16_t>(top.get("port", std::int64_t{30700}, 0, 65535));
   c.time_scale = top.get("time_scale", c.time_scale, 1e-9, 1000);
@@ -162,6 +198,29 @@ Settings parse(const std::vector<std::string>& args) {
       reader.value();  // read above
     } else if (reader.is("--cell")) {
       s.cell_file = reader.value();
+    } else if (reader.is("--scene")) {
+      const auto& v = reader.value();
+      if (v == "pile") {
+        s.scene = Scene::pile;
+      } else if (v == "calibration") {
+        s.scene = Scene::calibration;
+      } else if (v == "reference") {
+        s.scene = Scene::reference;
+      } else {
+        reader.fail("--scene: expected pile, calibration or reference");
+      }
+    } else if (reader.is("--target")) {
+      const auto& v = reader.value();
+      const auto x = v.find('x');
+      if (x == std::string::npos) reader.fail("--target: expected COLSxROWS, got '" + v + "'");
+      s.target_cols = static_cast<int>(reader.integer(v.substr(0, x), 2, 100));
+      s.target_rows = static_cast<int>(reader.integer(v.substr(x + 1), 2, 100));
+      if (s.target_cols == s.target_rows) {
+        reader.fail("--target: " + v + ": a board with as many rows as columns has no unique " +
+                    "orientation");
+      }
+    } else if (reader.is("--target-square")) {
+      s.target_square = reader.number(1, 200) * 1e-3;
     } else if (reader.is("--part")) {
       s.part = reader.value();
     } else if (reader.is("--parts")) {
@@ -230,10 +289,28 @@ int main(int argc, char** argv) {
     settings.world.cell_id = cell.cell_id;
     auto model = binpick::sim::make_part_model(binpick::sim::load_part(
         binpick::config::default_config_path("parts/" + settings.part + ".yaml")));
-    binpick::sim::PileOptions pile;
-    pile.part_count = settings.parts;
-    pile.seed = settings.controller.seed;
-    world.emplace(std::move(model), cell.bin, pile, settings.world);
+    const auto seed = settings.controller.seed;
+    switch (settings.scene) {
+      case Scene::pile: {
+        binpick::sim::PileOptions pile;
+        pile.part_count = settings.parts;
+        pile.seed = seed;
+        world.emplace(std::move(model), cell.bin, pile, settings.world);
+        break;
+      }
+      case Scene::calibration:
+        world.emplace(
+            std::move(model), cell.bin, std::vector<Eigen::Isometry3d>{},
+            binpick::sim::place_calibration_target(
+                cell.bin, settings.target_cols, settings.target_rows, settings.target_square, seed),
+            settings.world);
+        break;
+      case Scene::reference:
+        world.emplace(std::move(model), cell.bin,
+                      std::vector{binpick::sim::place_reference_part(cell.bin, seed)}, std::nullopt,
+                      settings.world);
+        break;
+    }
   } catch (const binpick::config::ConfigError& e) {
     std::cerr << e.what() << "\n";
     return binpick::config::exit_config_error;
@@ -241,8 +318,13 @@ int main(int argc, char** argv) {
     std::cerr << "binpick-sim: " << e.what() << "\n";
     return binpick::config::exit_config_error;
   }
-  LOG_INFO << world->parts().size() << " " << settings.part << " parts in the bin"
-           << (world->at_rest() ? "" : " (not at rest)");
+  if (const auto& t = world->target()) {
+    LOG_INFO << "calibration target " << t->inner_cols << "x" << t->inner_rows << " of "
+             << t->square * 1e3 << " mm in the bin";
+  } else {
+    LOG_INFO << world->parts().size() << " " << settings.part << " parts in the bin"
+             << (world->at_rest() ? "" : " (not at rest)");
+  }
 
   binpick::bus::Participant participant(
       {.domain_id = settings.domain, .name = "binpick-sim", .qos = qos});

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <utility>
 
 #include "binpick/geometry/pose.hpp"
@@ -17,14 +18,71 @@ Eigen::Isometry3d to_isometry(const protocol::Pose& pose) {
   return out;
 }
 
+namespace {
+
+// splitmix64: the scenes' own generator (std distributions differ between libraries).
+class Random {
+ public:
+  explicit Random(std::uint64_t seed) : state_(seed) {}
+  double uniform(double lo, double hi) {
+    std::uint64_t z = (state_ += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return lo + (hi - lo) * static_cast<double>(z >> 11) * 0x1.0p-53;
+  }
+
+ private:
+  std::uint64_t state_;
+};
+
+}  // namespace
+
+CalibrationTarget place_calibration_target(const Bin& bin, int inner_cols, int inner_rows,
+                                           double square, std::uint64_t seed) {
+  Random random(seed ^ 0xca11b4a7e);
+  CalibrationTarget t{inner_cols, inner_rows, square, Eigen::Isometry3d::Identity()};
+  const double turn = random.uniform(-10, 10) * std::numbers::pi / 180;
+  const Eigen::Vector3d centre(random.uniform(-0.02, 0.02), random.uniform(-0.02, 0.02), 0.002);
+  // Face up: the board's z (into the board) points down the bin's z.
+  const Eigen::Matrix3d rotation = (Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()) *
+                                    Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()))
+                                       .toRotationMatrix();
+  const Eigen::Vector3d half((inner_cols - 1) * square / 2, (inner_rows - 1) * square / 2, 0);
+  t.pose.linear() = rotation;
+  t.pose.translation() = centre - rotation * half;
+  t.pose = bin.pose * t.pose;
+  return t;
+}
+
+Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed) {
+  Random random(seed ^ 0x7ef3e7ce);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(random.uniform(-0.03, 0.03), random.uniform(-0.03, 0.03), 0);
+  pose.linear() = Eigen::AngleAxisd(random.uniform(-std::numbers::pi, std::numbers::pi),
+                                    Eigen::Vector3d::UnitZ())
+                      .toRotationMatrix();
+  return bin.pose * pose;
+}
+
 SimWorld::SimWorld(PartModel model, const Bin& bin, const PileOptions& pile, WorldConfig config)
-    : model_(std::move(model)), bin_(bin), config_(std::move(config)), pile_(model_, bin_, pile) {
+    : model_(std::move(model)), bin_(bin), config_(std::move(config)) {
+  pile_.emplace(model_, bin_, pile);
   refresh_parts();
+}
+
+SimWorld::SimWorld(PartModel model, const Bin& bin,
+                   const std::vector<Eigen::Isometry3d>& part_poses,
+                   std::optional<CalibrationTarget> target, WorldConfig config)
+    : model_(std::move(model)), bin_(bin), config_(std::move(config)), target_(target) {
+  for (std::size_t i = 0; i < part_poses.size(); ++i) {
+    parts_.push_back({static_cast<int>(i), part_poses[i]});
+  }
 }
 
 void SimWorld::refresh_parts() {
   parts_.clear();
-  for (const PilePart& p : pile_.pile().parts) parts_.push_back({p.id, p.pose});
+  for (const PilePart& p : pile_->pile().parts) parts_.push_back({p.id, p.pose});
 }
 
 WorldPart* SimWorld::find(int id) {
@@ -101,8 +159,12 @@ void SimWorld::release() {
   const Eigen::Vector3d tcp = bin_.pose.inverse() * tool_centre_point().translation();
   const bool over_bin =
       std::abs(tcp.x()) <= bin_.inner_size_x / 2 && std::abs(tcp.y()) <= bin_.inner_size_y / 2;
-  pile_.remove_and_settle(id);
-  refresh_parts();
+  if (pile_) {
+    pile_->remove_and_settle(id);
+    refresh_parts();
+  } else {
+    std::erase_if(parts_, [id](const WorldPart& p) { return p.id == id; });
+  }
   if (over_bin) {
     ++dropped_;
     LOG_WARN << "part " << id << " released over the bin: the pile cannot take it back, it "
@@ -128,6 +190,12 @@ msg::sim::World SimWorld::message(std::int64_t stamp_ns) const {
   for (const WorldPart& p : parts_) {
     w.parts.push_back(
         {static_cast<std::uint32_t>(p.id), model_.part.name, geometry::to_msg(p.pose)});
+  }
+  if (target_) {
+    w.target_inner_cols = static_cast<std::uint32_t>(target_->inner_cols);
+    w.target_inner_rows = static_cast<std::uint32_t>(target_->inner_rows);
+    w.target_square = target_->square;
+    w.target_pose = geometry::to_msg(target_->pose);
   }
   return w;
 }

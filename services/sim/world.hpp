@@ -10,6 +10,10 @@
 // A held part moves rigidly with the flange. When an open stroke ends, the part leaves the
 // physics world and the rest of the pile settles: outside the bin's footprint it counts as
 // placed; inside, PileWorld cannot take a part back, so it counts as dropped (with a warning).
+//
+// Besides the pile, two still scenes for the preparatory stage (`binpick cell prepare`): a
+// chessboard on the bin floor (calibration) and one part lying flat (reference). They have no
+// physics: nothing falls, and a released part leaves the world.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -32,6 +36,24 @@ struct WorldConfig {
   double grasp_radius = 0.02;                                      // m
 };
 
+// The calibration scene's chessboard (common/render's Chessboard frame: origin at the first
+// inner corner, z into the board).
+struct CalibrationTarget {
+  int inner_cols = 11;
+  int inner_rows = 8;
+  double square = 0.012;                                   // m
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // board frame in base
+};
+
+// Where the calibration scene puts the board: face up on a 2 mm plate on the bin floor, its
+// centre within 20 mm of the floor's centre and turned by up to 10 degrees (seeded), as a
+// person lays it down, so that the calibration has to find it.
+CalibrationTarget place_calibration_target(const Bin& bin, int inner_cols, int inner_rows,
+                                           double square, std::uint64_t seed);
+// Where the reference scene puts its part: lying on its bottom face (part z up, the face the
+// features are taught on) within 30 mm of the floor's centre, turned by any angle (seeded).
+Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed);
+
 struct WorldPart {
   int id = 0;
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // robot base frame
@@ -41,6 +63,9 @@ class SimWorld {
  public:
   // Builds and settles the pile (seconds for a big one); throws what PileWorld throws.
   SimWorld(PartModel model, const Bin& bin, const PileOptions& pile, WorldConfig config);
+  // A still scene: parts at `part_poses` (ids from 0) and the target, if any.
+  SimWorld(PartModel model, const Bin& bin, const std::vector<Eigen::Isometry3d>& part_poses,
+           std::optional<CalibrationTarget> target, WorldConfig config);
   SimWorld(const SimWorld&) = delete;
   SimWorld& operator=(const SimWorld&) = delete;
 
@@ -61,8 +86,9 @@ class SimWorld {
   const WorldConfig& config() const { return config_; }
   int placed() const { return placed_; }
   int dropped() const { return dropped_; }
-  // Whether the pile came to rest when it last settled.
-  bool at_rest() const { return pile_.pile().at_rest; }
+  const std::optional<CalibrationTarget>& target() const { return target_; }
+  // Whether the pile came to rest when it last settled (a still scene always is).
+  bool at_rest() const { return !pile_ || pile_->pile().at_rest; }
 
   // Counts every change of what message() carries; `step` of the message.
   std::uint64_t version() const { return version_; }
@@ -79,7 +105,8 @@ class SimWorld {
   PartModel model_;
   Bin bin_;
   WorldConfig config_;
-  PileWorld pile_;
+  std::optional<PileWorld> pile_;  // none in a still scene
+  std::optional<CalibrationTarget> target_;
   std::vector<WorldPart> parts_;
   Eigen::Isometry3d flange_ = Eigen::Isometry3d::Identity();
   bool gripper_closed_ = false;

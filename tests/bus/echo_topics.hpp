@@ -27,15 +27,16 @@ bus::Topic<T> echo_topic(const std::string& type_name, bool ping) {
 }
 
 // X(domain type, name) for every topic type.
-#define BINPICK_ECHO_TYPES(X)                                                       \
-  X(msg::CaptureRequest, CaptureRequest)                                            \
-  X(msg::StereoFrame, StereoFrame)                                                  \
-  X(msg::Candidates, Candidates)                                                    \
-  X(msg::PoseEstimate, PoseEstimate)                                                \
-  X(msg::GraspPlan, GraspPlan)                                                      \
-  X(msg::RobotCommand, RobotCommand) X(msg::RobotCommandResult, RobotCommandResult) \
-      X(msg::RobotState, RobotState) X(msg::Heartbeat, Heartbeat)                   \
-          X(msg::ServiceStatus, ServiceStatus) X(msg::CycleEvent, CycleEvent)       \
-              X(msg::PickRecord, PickRecord) X(msg::sim::World, World)
+#define BINPICK_ECHO_TYPES(X)                                                                      \
+  X(msg::CaptureRequest, CaptureRequest)                                                           \
+  X(msg::StereoFrame, StereoFrame)                                                                 \
+  X(msg::Candidates, Candidates)                                                                   \
+  X(msg::PoseEstimate, PoseEstimate)                                                               \
+  X(msg::GraspPlan, GraspPlan)                                                                     \
+  X(msg::RobotCommand, RobotCommand)                                                               \
+  X(msg::RobotCommandResult, RobotCommandResult)                                                   \
+  X(msg::RobotState, RobotState) X(msg::Heartbeat, Heartbeat) X(msg::ServiceStatus, ServiceStatus) \
+      X(msg::CycleEvent, CycleEvent) X(msg::CellControl, CellControl)                              \
+          X(msg::PickRecord, PickRecord) X(msg::sim::World, World)
 
 }  // namespace binpick::testkit

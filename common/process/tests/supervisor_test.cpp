@@ -93,13 +93,18 @@ TEST(Supervisor, OutputGoesToTheLogFileAcrossRestarts) {
   const auto log = dir.path() + "/talker.log";
   process::Supervisor s({.first_backoff = 10ms, .max_backoff = 10ms});
   s.add(shell("talker", "echo out; echo err >&2; exit 1", log));
+  const auto text = [&] {
+    std::ifstream in(log);
+    std::stringstream t;
+    t << in.rdbuf();
+    return t.str();
+  };
+  // Two runs have written all they write.
   ASSERT_TRUE(poll_until(
-      s, [&] { return s.restarts("talker") >= 1; }, 3s));
+      s, [&] { return text().size() >= 16; }, 3s))
+      << text();
   s.stop();
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  EXPECT_EQ(text.str().substr(0, 16), "out\nerr\nout\nerr\n");
+  EXPECT_EQ(text().substr(0, 16), "out\nerr\nout\nerr\n");
 }
 
 TEST(Supervisor, SetupErrorsAreReportedAtOnce) {

@@ -257,5 +257,58 @@ TEST_F(CollisionTest, AFreePathDoesNotFault) {
   EXPECT_EQ(controller_.state().fault, protocol::Code::none);
 }
 
+// The preparatory stage's still scenes: a board face up near the floor's centre, one part
+// lying flat; seeded, and different seeds lay them differently.
+TEST(StillScene, TheCalibrationTargetLiesFaceUpNearTheFloorCentre) {
+  const Bin bin = cell_bin();
+  const auto a = place_calibration_target(bin, 9, 6, 0.01, 1);
+  const auto b = place_calibration_target(bin, 9, 6, 0.01, 2);
+  EXPECT_FALSE(a.pose.isApprox(b.pose, 1e-6));
+  EXPECT_TRUE(a.pose.isApprox(place_calibration_target(bin, 9, 6, 0.01, 1).pose, 0));
+  // Board z (into the board) points down; its centre within 20 mm of the floor's, 2 mm up.
+  EXPECT_NEAR(a.pose.linear().col(2).z(), -1, 1e-12);
+  const Eigen::Vector3d centre = a.pose * Eigen::Vector3d(0.04, 0.025, 0);
+  EXPECT_LE(std::abs(centre.x() - 0.65), 0.02);
+  EXPECT_LE(std::abs(centre.y()), 0.02);
+  EXPECT_NEAR(centre.z(), 0.002, 1e-12);
+  // Turned by at most 10 degrees: the board's rows stay along the bin's x.
+  EXPECT_GE(a.pose.linear().col(0).x(), std::cos(10 * std::numbers::pi / 180) - 1e-12);
+
+  SimWorld world(make_part_model(load_part(wheel_hub())), bin, {}, a, {});
+  EXPECT_TRUE(world.parts().empty());
+  EXPECT_TRUE(world.at_rest());
+  const auto w = world.message(0);
+  EXPECT_EQ(w.target_inner_cols, 9u);
+  EXPECT_EQ(w.target_inner_rows, 6u);
+  EXPECT_EQ(w.target_square, 0.01);
+  EXPECT_NEAR(w.target_pose.position.x, a.pose.translation().x(), 1e-12);
+  EXPECT_TRUE(w.parts.empty());
+}
+
+TEST(StillScene, TheReferencePartLiesFlatNearTheCentreAndLeavesWhenReleased) {
+  const Bin bin = cell_bin();
+  const auto pose = place_reference_part(bin, 1);
+  EXPECT_FALSE(pose.isApprox(place_reference_part(bin, 2), 1e-6));
+  EXPECT_NEAR(pose.linear().col(2).z(), 1, 1e-12);
+  EXPECT_NEAR(pose.translation().z(), 0, 1e-12);
+  EXPECT_LE(std::abs(pose.translation().x() - 0.65), 0.03);
+  EXPECT_LE(std::abs(pose.translation().y()), 0.03);
+
+  SimWorld world(make_part_model(load_part(wheel_hub())), bin, {pose}, std::nullopt, {});
+  ASSERT_EQ(world.parts().size(), 1u);
+  EXPECT_EQ(world.message(0).target_inner_cols, 0u);
+  // Closed at the part's first collision box, then opened beside the bin: placed, gone.
+  protocol::State state;
+  state.flange =
+      to_pose(flange_for(pose * world.model().collision_boxes.front().pose.translation()));
+  state.gripper = protocol::GripperState::closed;
+  EXPECT_TRUE(world.grip(state));
+  state.flange = to_pose(flange_for({0.65, 0.5, 0.4}));
+  state.gripper = protocol::GripperState::open;
+  EXPECT_FALSE(world.grip(state));
+  EXPECT_TRUE(world.parts().empty());
+  EXPECT_EQ(world.placed(), 1);
+}
+
 }  // namespace
 }  // namespace binpick::sim

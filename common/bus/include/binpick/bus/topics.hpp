@@ -26,6 +26,7 @@ inline constexpr Topic<msg::RobotState> robot_state{"binpick/robot_state", "stat
 inline constexpr Topic<msg::Heartbeat> heartbeat{"binpick/heartbeat", "heartbeat"};
 inline constexpr Topic<msg::ServiceStatus> service_status{"binpick/service_status", "state"};
 inline constexpr Topic<msg::CycleEvent> cycle_event{"binpick/cycle_event", "event"};
+inline constexpr Topic<msg::CellControl> cell_control{"binpick/cell_control", "command"};
 inline constexpr Topic<msg::PickRecord> pick_record{"binpick/pick_record", "event"};
 inline constexpr Topic<msg::sim::World> sim_world{"binpick/sim/world", "world"};
 

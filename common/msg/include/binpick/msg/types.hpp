@@ -215,6 +215,14 @@ struct CycleEvent {
   bool operator==(const CycleEvent&) const = default;
 };
 
+enum class CellCommand : std::uint32_t { start, pause, resume, stop, ack };
+
+struct CellControl {
+  Header header;
+  CellCommand command = CellCommand::start;
+  bool operator==(const CellControl&) const = default;
+};
+
 struct PickRecord {
   std::string cell_id;        // key
   std::uint64_t pick_id = 0;  // key
@@ -223,11 +231,17 @@ struct PickRecord {
   Status status = Status::ok;
   std::string reason;
   std::uint32_t grasp_id = 0;
+  std::string grasp;
   std::uint32_t attempts = 0;
-  Pose pick_pose;
+  Pose pick_pose;  // the part's estimated pose
   Offset6D offset;
   std::int64_t started_ns = 0;
   std::int64_t finished_ns = 0;
+  std::uint32_t candidate_id = 0;
+  double candidate_score = 0;
+  double detect_ms = 0;  // compute of the last attempt's stages (binpick.idl)
+  double pose_ms = 0;
+  double grasp_ms = 0;
   bool operator==(const PickRecord&) const = default;
 };
 
@@ -247,6 +261,10 @@ struct World {
   bool gripper_closed = false;
   std::int32_t held_part = -1;
   std::vector<PartPose> parts;
+  std::uint32_t target_inner_cols = 0;  // 0: no calibration target
+  std::uint32_t target_inner_rows = 0;
+  double target_square = 0;
+  Pose target_pose;
   bool operator==(const World&) const = default;
 };
 

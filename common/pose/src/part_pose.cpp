@@ -1,0 +1,342 @@
+#include "binpick/pose/part_pose.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "binpick/calib/calib_io.hpp"
+#include "binpick/config/config.hpp"
+#include "binpick/vision/triangulation.hpp"
+#include "stereo_features.hpp"
+
+namespace binpick::pose {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+// The first pass predicts features through the 2D match, which cannot follow features off the
+// plane its affine map fits (a hub's bore 35 mm above its flange): a wider radial search.
+constexpr double kMatchPredictionMarginPx = 10;
+constexpr double kMatchPredictionCoverage = 0.5;
+
+cv::Rect square_roi(const Eigen::Vector2d& centre, double radius, const cv::Size& image) {
+  const int r = static_cast<int>(std::ceil(radius));
+  const cv::Rect roi(static_cast<int>(std::lround(centre.x())) - r,
+                     static_cast<int>(std::lround(centre.y())) - r, 2 * r + 1, 2 * r + 1);
+  return roi & cv::Rect({0, 0}, image);
+}
+
+std::string failure_reason(const vision::ObjectPose& pose) {
+  switch (pose.status) {
+    case vision::PoseStatus::ok:
+      return {};
+    case vision::PoseStatus::too_few_features:
+      return "too few features: " + pose.reason;
+    case vision::PoseStatus::collinear_features:
+      return "features collinear: " + pose.reason;
+    case vision::PoseStatus::distances_disagree:
+      return "feature set failed validation: " + pose.reason;
+  }
+  return pose.reason;
+}
+
+// The part's pose from its features in the left image alone (PnP), to predict them in the
+// right image when the right match fails; nullopt with fewer than 4 (3 points leave up to
+// four poses).
+std::optional<Eigen::Isometry3d> left_image_pose(const std::vector<detail::Measured>& measured,
+                                                 const sim::Part& part,
+                                                 const geometry::CameraModel& camera) {
+  std::vector<cv::Point3d> model;
+  std::vector<cv::Point2d> image;
+  for (std::size_t i = 0; i < measured.size(); ++i) {
+    if (!measured[i].result.found_left) continue;
+    const auto& p = part.features[i].position;
+    model.emplace_back(p.x(), p.y(), p.z());
+    image.emplace_back(measured[i].result.left_px.x(), measured[i].result.left_px.y());
+  }
+  if (model.size() < 4) return std::nullopt;
+  const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+  const cv::Mat distortion(camera.distortion, false);
+  cv::Vec3d rvec, tvec;
+  if (!cv::solvePnP(model, image, k, distortion, rvec, tvec, false, cv::SOLVEPNP_SQPNP)) {
+    return std::nullopt;
+  }
+  cv::Matx33d r;
+  cv::Rodrigues(rvec, r);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) pose.linear()(a, b) = r(a, b);
+    pose.translation()[a] = tvec[a];
+  }
+  if (pose.translation().z() <= 0) return std::nullopt;
+  return pose;
+}
+
+}  // namespace
+
+geometry::StereoRig load_rig(const cell::CellData& data) {
+  auto rig = calib::read_stereo_file(data.stereo_file().string());
+  rig.left_in_flange = calib::read_hand_eye_file(data.hand_eye_file().string());
+  return rig;
+}
+
+std::vector<vision::ShapeModel> load_fine_models(const cell::CellData& data,
+                                                 const cell::PartRegistration& registration) {
+  std::vector<vision::ShapeModel> models;
+  for (const auto& m : registration.fine_models) {
+    const auto path = data.part_folder(registration.part) / m.file;
+    try {
+      models.push_back(vision::load_shape_model(path.string()));
+    } catch (const vision::VisionError& e) {
+      throw config::ConfigError(path.string(), 0, "", e.what());
+    }
+  }
+  return models;
+}
+
+int feature_symmetry(const sim::Part& part) {
+  const auto& fs = part.features;
+  const bool all_on_axis = std::all_of(fs.begin(), fs.end(), [](const sim::Feature& f) {
+    return f.position.head<2>().norm() < 1e-4;
+  });
+  if (all_on_axis) return 0;
+  // The largest n for which turning the part by 360°/n maps every feature onto one of its kind.
+  for (int n = 12; n >= 2; --n) {
+    const Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(2 * std::numbers::pi / n, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const bool maps = std::all_of(fs.begin(), fs.end(), [&](const sim::Feature& f) {
+      return std::any_of(fs.begin(), fs.end(), [&](const sim::Feature& g) {
+        return g.kind == f.kind && std::abs(g.radius - f.radius) < 1e-5 &&
+               (g.position - turn * f.position).norm() < 1e-4 &&
+               (g.normal - turn * f.normal).norm() < 1e-4;
+      });
+    });
+    if (maps) return n;
+  }
+  return 1;
+}
+
+PartPoseEstimator::PartPoseEstimator(sim::PartModel part, cell::PartRegistration registration,
+                                     std::vector<vision::ShapeModel> fine_models,
+                                     FineSearchOptions options)
+    : part_(std::move(part)),
+      registration_(std::move(registration)),
+      models_(std::move(fine_models)),
+      options_(std::move(options)),
+      part_features_(detail::part_features(part_.part)),
+      symmetry_(feature_symmetry(part_.part)) {
+  if (models_.empty()) throw vision::VisionError("registration: no fine model");
+  if (models_.size() != registration_.fine_models.size()) {
+    throw vision::VisionError("registration: " + std::to_string(registration_.fine_models.size()) +
+                              " fine models registered, " + std::to_string(models_.size()) +
+                              " given");
+  }
+  for (const auto& m : registration_.fine_models) {
+    if (m.distance <= 0) throw vision::VisionError("registration: model " + m.file + ": distance");
+    for (const auto& f : m.features) {
+      const bool known = std::any_of(part_.part.features.begin(), part_.part.features.end(),
+                                     [&](const sim::Feature& p) { return p.id == f.id; });
+      if (!known) {
+        throw vision::VisionError("registration: model " + m.file + ": feature '" + f.id +
+                                  "' is not one of part " + part_.part.name + "'s");
+      }
+    }
+  }
+  for (const auto& m : models_) single_models_.push_back({m});
+}
+
+PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::StereoRig& rig,
+                                     const PoseHint& hint) {
+  const auto t0 = std::chrono::steady_clock::now();
+  PartPose out;
+  const auto finish = [&] {
+    out.stage_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  };
+  if (auto p = detail::image_problem(view.left, rig.left, "left")) {
+    out.reason = *p;
+    return finish();
+  }
+  if (auto p = detail::image_problem(view.right, rig.right, "right")) {
+    out.reason = *p;
+    return finish();
+  }
+  const Eigen::Isometry3d left_in_base = view.flange_in_base * rig.left_in_flange;
+  const Eigen::Vector3d hint_in_left = left_in_base.inverse() * hint.position_in_base;
+  if (hint_in_left.z() < 0.05) {
+    out.reason = "the candidate hint is not in front of the left camera";
+    return finish();
+  }
+
+  // Left: around the hint's projection, at the scales its depth allows.
+  vision::SearchOptions left_search;
+  left_search.roi =
+      square_roi(geometry::project(rig.left, hint_in_left),
+                 rig.left.fx * options_.search_radius / hint_in_left.z(), view.left.size());
+  if (left_search.roi.empty()) {
+    out.reason = "the candidate hint projects outside the left image";
+    return finish();
+  }
+  double scale_min = 1e9, scale_max = 0;
+  for (const auto& m : registration_.fine_models) {
+    scale_min = std::min(scale_min, m.distance / hint_in_left.z());
+    scale_max = std::max(scale_max, m.distance / hint_in_left.z());
+  }
+  left_search.scale_min = scale_min * (1 - options_.depth_tolerance);
+  left_search.scale_max = scale_max * (1 + options_.depth_tolerance);
+  if (options_.angle_window_deg > 0 && hint.angle) {
+    left_search.angle_start_deg = *hint.angle / kDeg - options_.angle_window_deg / 2;
+    left_search.angle_extent_deg = options_.angle_window_deg;
+  }
+  left_search.min_score = options_.min_score;
+  left_search.max_tilt_deg = options_.max_tilt_deg;
+  left_search.polarity = options_.polarity;
+  left_search.num_matches = 1;
+  const auto left = matcher_.find(view.left, models_, left_search);
+  if (left.empty()) {
+    out.reason = "part not found in left image";
+    return finish();
+  }
+  out.left_match = left.front();
+  const auto model_index = static_cast<std::size_t>(out.left_match.model_id);
+  const auto& registered = registration_.fine_models[model_index];
+
+  // Right: where the left match's origin lies at the depth its scale says. The part is cut
+  // off at the other side of the right image than in the left, so of a symmetric part's
+  // equivalent angles another may score best there: the match is turned back by whole
+  // symmetry steps to the left's angle, so that both images keep one feature identity.
+  const double depth = registered.distance / out.left_match.scale;
+  const Eigen::Vector2d origin_ray =
+      vision::undistort_normalized(rig.left, {out.left_match.x_px, out.left_match.y_px});
+  const Eigen::Vector3d origin_in_right =
+      rig.right_in_left.inverse() * (Eigen::Vector3d(origin_ray.x(), origin_ray.y(), 1) * depth);
+  const double disparity = rig.right.fx * rig.right_in_left.translation().norm() / depth;
+  vision::SearchOptions right_search = left_search;
+  right_search.roi =
+      square_roi(geometry::project(rig.right, origin_in_right),
+                 std::max(30.0, disparity * options_.depth_tolerance), view.right.size());
+  const double step_deg = symmetry_ > 0 ? 360.0 / symmetry_ : 360.0;
+  if (symmetry_ == 1 || options_.right_angle_window_deg >= step_deg) {
+    right_search.angle_start_deg = out.left_match.angle_deg - options_.right_angle_window_deg / 2;
+    right_search.angle_extent_deg = std::min(360.0, options_.right_angle_window_deg);
+  } else {
+    right_search.angle_start_deg = -180;
+    right_search.angle_extent_deg = 360;
+  }
+  right_search.scale_min = out.left_match.scale * 0.9;
+  right_search.scale_max = out.left_match.scale * 1.1;
+  right_search.min_score = options_.right_min_score;
+  const auto right = right_search.roi.empty()
+                         ? std::vector<vision::Match>{}
+                         : matcher_.find(view.right, single_models_[model_index], right_search);
+  // A part at the fine view's border may be cut off too much in the right image to match;
+  // its features are then predicted from the left image alone (below).
+  bool right_found = !right.empty();
+  if (right_found) {
+    out.right_match = right.front();
+    if (symmetry_ != 1) {
+      const double turn =
+          symmetry_ == 0
+              ? out.right_match.angle_deg - out.left_match.angle_deg
+              : step_deg *
+                    std::round((out.right_match.angle_deg - out.left_match.angle_deg) / step_deg);
+      const double c = std::cos(turn * kDeg), s = std::sin(turn * kDeg);
+      out.right_match.transform = out.right_match.transform * cv::Matx22d(c, s, -s, c);
+      out.right_match.angle_deg -= turn;
+    }
+    right_found = std::abs(out.right_match.angle_deg - out.left_match.angle_deg) <=
+                  options_.right_angle_window_deg / 2;
+  }
+
+  // First pass: the features where the matches put them.
+  auto circle = options_.circle;
+  circle.search_margin_px = std::max(circle.search_margin_px, kMatchPredictionMarginPx);
+  // A tilted hole shows its inner wall on one side; predicted from the 2D match the radial
+  // search meets the rim there less often than from a pose, so the first pass takes less.
+  circle.min_edge_coverage = std::min(circle.min_edge_coverage, kMatchPredictionCoverage);
+  std::vector<detail::Measured> measured;
+  for (const auto& f : part_.part.features) {
+    detail::Measured m;
+    m.result.id = f.id;
+    const auto in_model = std::find_if(registered.features.begin(), registered.features.end(),
+                                       [&](const cell::FeatureInModel& r) { return r.id == f.id; });
+    if (f.kind != sim::FeatureKind::circle) {
+      m.result.problem = "pattern features are not measured (circle features only)";
+    } else if (in_model == registered.features.end() || in_model->radius_px <= 0) {
+      m.result.problem = "not in the matched model";
+    } else {
+      const auto predict = [&](const vision::Match& match) {
+        const cv::Vec2d p =
+            match.transform * cv::Vec2d(in_model->offset_px.x(), in_model->offset_px.y());
+        vision::CircleSearch s;
+        s.centre_px = {match.x_px + p[0], match.y_px + p[1]};
+        s.radius_px = in_model->radius_px * std::sqrt(std::abs(cv::determinant(match.transform)));
+        return s;
+      };
+      const auto find = [&](const cv::Mat& image, const geometry::CameraModel& camera,
+                            const vision::Match& match, Eigen::Vector2d& px, double& residual,
+                            const char* side) -> bool {
+        try {
+          const auto c = vision::find_circle_feature(image, camera, predict(match), circle);
+          px = c.centre_px;
+          residual = c.residual_px;
+          return true;
+        } catch (const vision::VisionError& e) {
+          m.result.problem +=
+              std::string(m.result.problem.empty() ? "" : "; ") + side + ": " + e.what();
+          return false;
+        } catch (const cv::Exception& e) {
+          // find_circle_feature lets fitEllipseDirect's assertion out on degenerate edges.
+          m.result.problem +=
+              std::string(m.result.problem.empty() ? "" : "; ") + side + ": ellipse fit: " + e.err;
+          return false;
+        }
+      };
+      double rl = 0, rr = 0;
+      m.result.found_left = find(view.left, rig.left, out.left_match, m.result.left_px, rl, "left");
+      m.result.found_right = right_found && find(view.right, rig.right, out.right_match,
+                                                 m.result.right_px, rr, "right");
+      m.result.fit_residual_px = std::sqrt(0.5 * (rl * rl + rr * rr));
+    }
+    measured.push_back(std::move(m));
+  }
+  auto best = detail::solve(measured, part_features_, rig, view.flange_in_base,
+                            registration_.reference_pose, options_.frame);
+  if (best.status != vision::PoseStatus::ok) {
+    if (const auto seed = left_image_pose(measured, part_.part, rig.left)) {
+      measured = detail::measure_predicted(view, rig, part_.part, *seed, options_.circle);
+      best = detail::solve(measured, part_features_, rig, view.flange_in_base,
+                           registration_.reference_pose, options_.frame);
+    } else if (!right_found) {
+      out.features = detail::results(measured);
+      out.reason = "part not found in right image";
+      return finish();
+    }
+  }
+  auto best_measured = measured;
+
+  // Later passes: ellipses predicted from the pose, so that every facing feature is searched
+  // where it is and large holes get the perspective-corrected centre.
+  for (int pass = 0; pass < options_.refinement_passes; ++pass) {
+    if (best.status != vision::PoseStatus::ok) break;
+    measured = detail::measure_predicted(view, rig, part_.part, best.in_camera, options_.circle);
+    auto pose = detail::solve(measured, part_features_, rig, view.flange_in_base,
+                              registration_.reference_pose, options_.frame);
+    if (pose.status != vision::PoseStatus::ok) break;
+    best = std::move(pose);
+    best_measured = measured;
+  }
+  out.features = detail::results(best_measured);
+  out.distance_residual = best.max_distance_error;
+  out.ok = best.status == vision::PoseStatus::ok;
+  out.reason = failure_reason(best);
+  out.object = std::move(best);
+  return finish();
+}
+
+}  // namespace binpick::pose

@@ -1,0 +1,327 @@
+// The preparatory stage's registration (paper §5-§6): the reference part's pose found from
+// its features alone, and the models the fine search and the detector match.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <opencv2/imgproc.hpp>
+
+#include "binpick/pose/part_pose.hpp"
+#include "stereo_features.hpp"
+
+namespace binpick::pose {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+// The part's taught face: the plane (normal +z) most of its features lie in, centred under
+// their centroid. A rigid 2D model fits one plane only: edges above or below it shift against
+// it by parallax when the part is tilted or off the optical axis (scenes.hpp), so the model
+// keeps this face's edges and the match's affine map follows this plane.
+Eigen::Vector3d face_centre(const sim::Part& part) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double best_z = 0;
+  std::size_t best_count = 0;
+  for (const auto& f : part.features) {
+    sum += f.position;
+    std::size_t count = 0;
+    for (const auto& g : part.features) {
+      count += g.normal.z() > 0.999 && std::abs(g.position.z() - f.position.z()) < 1e-5;
+    }
+    if (count > best_count) {
+      best_count = count;
+      best_z = f.position.z();
+    }
+  }
+  sum /= static_cast<double>(std::max<std::size_t>(1, part.features.size()));
+  return {sum.x(), sum.y(), best_z};
+}
+
+// Centre of the part's bounding box in its xy plane: what segmenting it from above finds.
+Eigen::Vector2d outline_centre(const sim::Mesh& mesh) {
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = -lo;
+  for (const auto& v : mesh.vertices) {
+    lo = lo.cwiseMin(v.head<2>());
+    hi = hi.cwiseMax(v.head<2>());
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The model's region: the taught face's triangles as the camera sees them, less what rises above it
+// (the whole outline's hull for a part without such a face), grown by `margin` so the edges at the
+// face's border stay in, and the mask's bounding box.
+bool face_region(const sim::Mesh& mesh, const geometry::CameraModel& camera,
+                 const Eigen::Isometry3d& part_in_camera, double face_z, double margin,
+                 const cv::Size& size, cv::Rect& roi, cv::Mat& mask) {
+  std::vector<cv::Point> px(mesh.vertices.size());
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Eigen::Vector3d p = part_in_camera * mesh.vertices[i];
+    if (p.z() <= 0) return false;
+    const Eigen::Vector2d q = geometry::project(camera, p);
+    px[i] = {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
+  }
+  mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::Mat above = cv::Mat::zeros(size, CV_8UC1);
+  bool face = false;
+  for (const auto& t : mesh.triangles) {
+    const std::array<std::size_t, 3> i = {static_cast<std::size_t>(t[0]),
+                                          static_cast<std::size_t>(t[1]),
+                                          static_cast<std::size_t>(t[2])};
+    const auto& a = mesh.vertices[i[0]];
+    const auto& b = mesh.vertices[i[1]];
+    const auto& c = mesh.vertices[i[2]];
+    const cv::Point corners[3] = {px[i[0]], px[i[1]], px[i[2]]};
+    const double top = std::max({a.z(), b.z(), c.z()});
+    if (top > face_z + 1e-6) {
+      // What rises above the face hides it where it projects onto it (seen from above), and
+      // its own edges move against the face with the view: neither belongs in the model.
+      cv::fillConvexPoly(above, corners, 3, cv::Scalar(255));
+    } else if (top > face_z - 1e-6 && std::min({a.z(), b.z(), c.z()}) > face_z - 1e-6 &&
+               (b - a).cross(c - a).z() > 0) {
+      cv::fillConvexPoly(mask, corners, 3, cv::Scalar(255));
+      face = true;
+    }
+  }
+  const int m = static_cast<int>(std::ceil(margin));
+  const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * m + 1, 2 * m + 1});
+  if (face) {
+    cv::dilate(mask, mask, grow);
+    cv::dilate(above, above, grow);
+    mask.setTo(0, above);
+  } else {
+    std::vector<cv::Point> hull;
+    cv::convexHull(px, hull);
+    cv::fillConvexPoly(mask, hull, cv::Scalar(255));
+    cv::dilate(mask, mask, grow);
+  }
+  roi = cv::boundingRect(mask);
+  return !roi.empty();
+}
+
+// Trains the model on `image` with the part at `part_in_camera`; the features' offsets are
+// their measured left positions relative to the model's origin.
+TrainedModel train(const cv::Mat& image, const geometry::CameraModel& camera,
+                   const sim::PartModel& part, const Eigen::Isometry3d& part_in_camera,
+                   const std::vector<detail::Measured>& measured, const std::string& model_file,
+                   const RegistrationOptions& options) {
+  TrainedModel out;
+  out.registered.file = model_file;
+  out.features = detail::results(measured);
+  cv::Mat mask;
+  const Eigen::Vector3d face = face_centre(part.part);
+  if (!face_region(part.mesh, camera, part_in_camera, face.z(), options.face_margin_px,
+                   image.size(), out.region, mask)) {
+    out.reason = "the part's taught face is not in front of the camera or not in the image";
+    return out;
+  }
+  const Eigen::Vector2d origin = geometry::project(camera, part_in_camera * face);
+  auto model_options = options.model;
+  if (model_options.name.empty()) model_options.name = part.part.name;
+  model_options.origin = cv::Point2f(static_cast<float>(origin.x() - out.region.x),
+                                     static_cast<float>(origin.y() - out.region.y));
+  try {
+    out.model = vision::create_shape_model(image, out.region, mask, model_options);
+  } catch (const vision::VisionError& e) {
+    out.reason = std::string("model training: ") + e.what();
+    return out;
+  }
+  out.mask = mask;
+  out.registered.distance = part_in_camera.translation().z();
+  for (const auto& m : measured) {
+    if (!m.result.found_left) continue;
+    out.registered.features.push_back({m.result.id, m.result.left_px - origin, m.left_radius_px});
+  }
+  out.ok = true;
+  return out;
+}
+
+std::optional<std::string> stereo_problem(const StereoView& view, const geometry::StereoRig& rig) {
+  if (auto p = detail::image_problem(view.left, rig.left, "left")) return p;
+  return detail::image_problem(view.right, rig.right, "right");
+}
+
+// Ellipse fits predicted from `pose`, solved again, while that keeps the frame valid.
+void refine(const StereoView& view, const geometry::StereoRig& rig, const sim::Part& part,
+            const std::vector<vision::PartFeature>& part_features,
+            const RegistrationOptions& options, int passes, vision::ObjectPose& pose,
+            std::vector<detail::Measured>& measured) {
+  for (int pass = 0; pass < passes && pose.status == vision::PoseStatus::ok; ++pass) {
+    auto m = detail::measure_predicted(view, rig, part, pose.in_camera, options.circle);
+    auto p = detail::solve(m, part_features, rig, view.flange_in_base,
+                           Eigen::Isometry3d::Identity(), options.frame);
+    if (p.status != vision::PoseStatus::ok) return;
+    pose = std::move(p);
+    measured = std::move(m);
+  }
+}
+
+}  // namespace
+
+FineRegistration register_fine_view(const StereoView& view, const geometry::StereoRig& rig,
+                                    const sim::PartModel& part,
+                                    const Eigen::Isometry3d& floor_in_base,
+                                    const Eigen::Vector3d& rough_position_in_base,
+                                    const std::string& model_file,
+                                    const RegistrationOptions& options) {
+  FineRegistration out;
+  out.registered.file = model_file;
+  if (auto p = stereo_problem(view, rig)) {
+    out.reason = *p;
+    return out;
+  }
+  const auto part_features = detail::part_features(part.part);
+  const Eigen::Isometry3d base_in_left = (view.flange_in_base * rig.left_in_flange).inverse();
+  const int symmetry = feature_symmetry(part.part);
+  const double range_deg = symmetry == 0 ? 0 : 360.0 / symmetry;
+  const int angles =
+      symmetry == 0 ? 1 : static_cast<int>(std::ceil(range_deg / options.rotation_step_deg));
+  const Eigen::Vector2d rough_on_floor =
+      (floor_in_base.inverse() * rough_position_in_base).head<2>();
+  const Eigen::Vector2d centre = outline_centre(part.mesh);
+  const int rings =
+      options.position_step > 0
+          ? static_cast<int>(std::ceil(options.position_search / options.position_step))
+          : 0;
+  std::size_t circles = 0;
+  for (const auto& f : part.part.features) circles += f.kind == sim::FeatureKind::circle;
+
+  auto scan = options;
+  scan.circle.search_margin_px = options.scan_margin_px;
+  vision::ObjectPose best;
+  best.status = vision::PoseStatus::too_few_features;
+  best.reason = "no hypothesis tried";
+  std::vector<detail::Measured> best_measured;
+  // Hypotheses: the part flat on the floor, turned about its z, its outline's centre on a
+  // grid around the rough position, nearest rings first.
+  for (int ring = 0; ring <= rings; ++ring) {
+    for (int i = -ring; i <= ring; ++i) {
+      for (int j = -ring; j <= ring; ++j) {
+        if (std::max(std::abs(i), std::abs(j)) != ring) continue;
+        const Eigen::Vector2d at = rough_on_floor + options.position_step * Eigen::Vector2d(i, j);
+        for (int a = 0; a < angles; ++a) {
+          const Eigen::Rotation2Dd turn(a * range_deg / angles * kDeg);
+          const Eigen::Vector2d origin = at - turn * centre;
+          const Eigen::Isometry3d part_in_base =
+              floor_in_base * Eigen::Translation3d(origin.x(), origin.y(), 0) *
+              Eigen::AngleAxisd(turn.angle(), Eigen::Vector3d::UnitZ());
+          auto measured = detail::measure_predicted(view, rig, part.part,
+                                                    base_in_left * part_in_base, scan.circle);
+          auto pose = detail::solve(measured, part_features, rig, view.flange_in_base,
+                                    Eigen::Isometry3d::Identity(), options.frame);
+          if (detail::better(pose, best)) {
+            best = std::move(pose);
+            best_measured = std::move(measured);
+          }
+        }
+      }
+    }
+    if (best.status == vision::PoseStatus::ok && best.features_used.size() == circles) break;
+  }
+  if (best.status != vision::PoseStatus::ok) {
+    out.features = detail::results(best_measured);
+    out.reason = "no turn of the part on the floor near the rough position gives valid features: " +
+                 best.reason;
+    return out;
+  }
+  // The scan's wide searches may catch neighbouring edges; predicted from the found pose they
+  // are narrow, and large holes get their perspective-corrected centres.
+  refine(view, rig, part.part, part_features, options, 2, best, best_measured);
+
+  static_cast<TrainedModel&>(out) =
+      train(view.left, rig.left, part, best.in_camera, best_measured, model_file, options);
+  out.reference_pose = best.in_base;
+  out.reference_flange = view.flange_in_base;
+  out.object = std::move(best);
+  return out;
+}
+
+TrainedModel train_fine_model(const StereoView& view, const geometry::StereoRig& rig,
+                              const sim::PartModel& part, const Eigen::Isometry3d& part_in_base,
+                              const std::string& model_file, const RegistrationOptions& options) {
+  TrainedModel out;
+  out.registered.file = model_file;
+  if (auto p = stereo_problem(view, rig)) {
+    out.reason = *p;
+    return out;
+  }
+  const auto part_features = detail::part_features(part.part);
+  const Eigen::Isometry3d part_in_left =
+      (view.flange_in_base * rig.left_in_flange).inverse() * part_in_base;
+  auto measured = detail::measure_predicted(view, rig, part.part, part_in_left, options.circle);
+  auto pose = detail::solve(measured, part_features, rig, view.flange_in_base,
+                            Eigen::Isometry3d::Identity(), options.frame);
+  if (pose.status != vision::PoseStatus::ok) {
+    out.features = detail::results(measured);
+    out.reason = "the part's features do not validate in this view: " + pose.reason;
+    return out;
+  }
+  refine(view, rig, part.part, part_features, options, 1, pose, measured);
+  return train(view.left, rig.left, part, pose.in_camera, measured, model_file, options);
+}
+
+std::vector<TrainedModel> tilted_fine_models(const TrainedModel& trained, const cv::Mat& image,
+                                             double tilt_deg, const std::vector<double>& axes_deg,
+                                             const RegistrationOptions& options) {
+  std::vector<TrainedModel> out;
+  if (!trained.ok || image.empty() || trained.mask.size() != image.size()) return out;
+  const cv::Point2d origin(trained.region.x + trained.model.origin.x,
+                           trained.region.y + trained.model.origin.y);
+  const std::filesystem::path file(trained.registered.file);
+  const double squeeze = std::cos(tilt_deg * kDeg);
+  for (std::size_t i = 0; i < axes_deg.size(); ++i) {
+    // Along the axis the face keeps its size; across it, it shrinks by cos(tilt).
+    const cv::Vec2d u(std::cos(axes_deg[i] * kDeg), std::sin(axes_deg[i] * kDeg));
+    const cv::Vec2d v(-u[1], u[0]);
+    const cv::Matx22d a = u * u.t() + squeeze * v * v.t();
+    const cv::Vec2d shift = cv::Vec2d(origin.x, origin.y) - a * cv::Vec2d(origin.x, origin.y);
+    const cv::Matx23d warp(a(0, 0), a(0, 1), shift[0], a(1, 0), a(1, 1), shift[1]);
+    TrainedModel t;
+    t.registered.file = (file.parent_path() / (file.stem().string() + "_tilt" + std::to_string(i) +
+                                               file.extension().string()))
+                            .string();
+    cv::Mat warped;
+    cv::warpAffine(image, warped, warp, image.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::warpAffine(trained.mask, t.mask, warp, image.size(), cv::INTER_NEAREST);
+    t.region = cv::boundingRect(t.mask);
+    auto model_options = options.model;
+    model_options.name = trained.model.name;
+    model_options.origin = cv::Point2f(static_cast<float>(origin.x - t.region.x),
+                                       static_cast<float>(origin.y - t.region.y));
+    try {
+      t.model = vision::create_shape_model(warped, t.region, t.mask, model_options);
+    } catch (const vision::VisionError& e) {
+      t.reason = std::string("model training: ") + e.what();
+      out.push_back(std::move(t));
+      continue;
+    }
+    t.registered.distance = trained.registered.distance;
+    for (const auto& f : trained.registered.features) {
+      const cv::Vec2d o = a * cv::Vec2d(f.offset_px.x(), f.offset_px.y());
+      t.registered.features.push_back({f.id, {o[0], o[1]}, f.radius_px});
+    }
+    t.features = trained.features;
+    t.ok = true;
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+TrainedModel register_overview_model(const cv::Mat& overview_left, const geometry::StereoRig& rig,
+                                     const Eigen::Isometry3d& flange_in_base,
+                                     const sim::PartModel& part,
+                                     const Eigen::Isometry3d& part_in_base,
+                                     const std::string& model_file,
+                                     const RegistrationOptions& options) {
+  if (auto p = detail::image_problem(overview_left, rig.left, "overview")) {
+    TrainedModel out;
+    out.registered.file = model_file;
+    out.reason = *p;
+    return out;
+  }
+  const Eigen::Isometry3d part_in_left =
+      (flange_in_base * rig.left_in_flange).inverse() * part_in_base;
+  return train(overview_left, rig.left, part, part_in_left, {}, model_file, options);
+}
+
+}  // namespace binpick::pose

@@ -1,0 +1,160 @@
+#include "stereo_features.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "binpick/vision/triangulation.hpp"
+
+namespace binpick::pose::detail {
+namespace {
+
+constexpr double kMaxReprojectionPx = 1.0;
+
+}  // namespace
+
+std::optional<std::string> image_problem(const cv::Mat& image, const geometry::CameraModel& camera,
+                                         const char* name) {
+  const std::string n(name);
+  if (image.empty()) return n + " image: empty";
+  if (image.type() != CV_8UC1) return n + " image: not 8-bit grey";
+  if (image.cols != camera.width || image.rows != camera.height) {
+    return n + " image: " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+           ", the calibration's camera is " + std::to_string(camera.width) + "x" +
+           std::to_string(camera.height);
+  }
+  return std::nullopt;
+}
+
+std::vector<vision::PartFeature> part_features(const sim::Part& part) {
+  std::vector<vision::PartFeature> out;
+  out.reserve(part.features.size());
+  for (const auto& f : part.features) out.push_back({f.id, f.position});
+  return out;
+}
+
+namespace {
+
+// Fits one circle in one camera; returns the problem or nullopt.
+std::optional<std::string> fit(const cv::Mat& image, const geometry::CameraModel& camera,
+                               const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
+                               double radius, const vision::CircleFeatureOptions& options,
+                               Eigen::Vector2d& centre_px, double& residual_px, double& radius_px) {
+  // The hole's rim is seen only from the side its normal points to.
+  if (normal.dot(-centre) <= 0) return "faces away from the camera";
+  try {
+    const auto search = vision::predicted_circle_search(camera, centre, normal, radius);
+    const auto found = vision::find_circle_feature(image, camera, search, options);
+    centre_px = found.centre_px;
+    residual_px = found.residual_px;
+    radius_px = std::max(found.ellipse.semi_axis_a, found.ellipse.semi_axis_b);
+    return std::nullopt;
+  } catch (const vision::VisionError& e) {
+    return e.what();
+  } catch (const cv::Exception& e) {
+    // find_circle_feature lets OpenCV's fitEllipseDirect assertion out on degenerate edges.
+    return std::string("ellipse fit: ") + e.err;
+  }
+}
+
+}  // namespace
+
+std::vector<Measured> measure_predicted(const StereoView& view, const geometry::StereoRig& rig,
+                                        const sim::Part& part,
+                                        const Eigen::Isometry3d& part_in_left,
+                                        const vision::CircleFeatureOptions& options) {
+  const Eigen::Isometry3d left_in_right = rig.right_in_left.inverse();
+  std::vector<Measured> out;
+  out.reserve(part.features.size());
+  for (const auto& f : part.features) {
+    Measured m;
+    m.result.id = f.id;
+    if (f.kind != sim::FeatureKind::circle) {
+      m.result.problem = "pattern features are not measured (circle features only)";
+      out.push_back(std::move(m));
+      continue;
+    }
+    const Eigen::Vector3d c = part_in_left * f.position;
+    const Eigen::Vector3d n = part_in_left.linear() * f.normal;
+    double left_fit = 0, right_fit = 0, unused = 0;
+    const auto left = fit(view.left, rig.left, c, n, f.radius, options, m.result.left_px, left_fit,
+                          m.left_radius_px);
+    // A feature is of use only in both images: the right one is not searched without the left.
+    const auto right =
+        left ? std::optional<std::string>("not searched")
+             : fit(view.right, rig.right, left_in_right * c, left_in_right.linear() * n, f.radius,
+                   options, m.result.right_px, right_fit, unused);
+    m.result.found_left = !left;
+    m.result.found_right = !right;
+    m.result.fit_residual_px = std::sqrt(0.5 * (left_fit * left_fit + right_fit * right_fit));
+    if (left) m.result.problem = "left: " + *left;
+    if (right) m.result.problem += (left ? "; right: " : "right: ") + *right;
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
+vision::ObjectPose solve(std::vector<Measured>& features,
+                         const std::vector<vision::PartFeature>& part_features,
+                         const geometry::StereoRig& rig, const Eigen::Isometry3d& flange_in_base,
+                         const Eigen::Isometry3d& reference_in_base,
+                         const vision::ObjectFrameOptions& options) {
+  std::vector<vision::FeatureObservation> observations;
+  for (auto& m : features) {
+    auto& r = m.result;
+    r.used = false;
+    r.reprojection_residual_px = 0;
+    if (!r.found_left || !r.found_right) continue;
+    observations.push_back({r.id, r.left_px, r.right_px});
+    try {
+      r.position_in_camera = vision::triangulate(rig, r.left_px, r.right_px).position;
+    } catch (const vision::VisionError& e) {
+      r.problem = std::string("triangulation: ") + e.what();
+    }
+  }
+  vision::ObjectPose pose;
+  if (observations.size() < 3) {
+    pose.status = vision::PoseStatus::too_few_features;
+    pose.reason = std::to_string(observations.size()) + " features found in both images, 3 needed";
+    return pose;
+  }
+  pose = vision::estimate_object_pose(part_features, observations, rig, flange_in_base,
+                                      reference_in_base, options);
+  // Three features whose distances agree can still hold a wrong one (a hole's inner wall
+  // taken for its rim): at the pose it then misses its image by pixels, a right set by tenths.
+  if (pose.status == vision::PoseStatus::ok && pose.rms_reprojection_px > kMaxReprojectionPx) {
+    pose.status = vision::PoseStatus::distances_disagree;
+    pose.reason = "the features miss their images at the pose by " +
+                  std::to_string(pose.rms_reprojection_px) + " px RMS";
+  }
+  for (auto& m : features) {
+    auto& r = m.result;
+    for (std::size_t i = 0; i < pose.features_used.size(); ++i) {
+      if (pose.features_used[i] != r.id) continue;
+      r.used = pose.status == vision::PoseStatus::ok;
+      r.reprojection_residual_px = pose.reprojection_residual_px[i];
+    }
+    for (const auto& d : pose.dropped) {
+      if (d.id == r.id) r.problem = d.reason;
+    }
+  }
+  return pose;
+}
+
+bool better(const vision::ObjectPose& a, const vision::ObjectPose& b) {
+  const bool a_ok = a.status == vision::PoseStatus::ok;
+  const bool b_ok = b.status == vision::PoseStatus::ok;
+  if (a_ok != b_ok) return a_ok;
+  if (a.features_used.size() != b.features_used.size()) {
+    return a.features_used.size() > b.features_used.size();
+  }
+  return a.rms_reprojection_px < b.rms_reprojection_px;
+}
+
+std::vector<FeatureResult> results(const std::vector<Measured>& measured) {
+  std::vector<FeatureResult> out;
+  out.reserve(measured.size());
+  for (const auto& m : measured) out.push_back(m.result);
+  return out;
+}
+
+}  // namespace binpick::pose::detail

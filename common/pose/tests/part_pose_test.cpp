@@ -1,0 +1,236 @@
+// The fine search and the reference registration on rendered stereo pairs of the reference
+// cell (wheel hubs, f ≈ 1622 px, B = 100 mm, 0.5 m; see rendered_cell.hpp for the rigs).
+// Truth is used only to place parts, to simulate the detector's rough hint and to score.
+// POSE_TRUE_RIG=1 in the environment measures with the true rig instead of the calibrated one:
+// the pipeline's own error, without the calibration's (the bounds hold for both).
+#include "binpick/pose/part_pose.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <numbers>
+
+#include "rendered_cell.hpp"
+
+namespace binpick::pose {
+namespace {
+
+using test_cell::Cell;
+using test_cell::kDeg;
+using test_cell::on_floor;
+using test_cell::Placed;
+using test_cell::rotation_error_deg;
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const auto n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+class PartPoseTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    cell_ = new Cell(std::getenv("POSE_TRUE_RIG") == nullptr);
+    // The reference part, alone on the floor, 17° turned; the rough position is the
+    // segmentation's, a few millimetres off.
+    reference_truth_ = on_floor(*cell_, 0.02, -0.01, 17);
+    const Eigen::Vector3d rough = reference_truth_ * Eigen::Vector3d(0.003, -0.004, 0);
+    const auto flange = cell_->flange_above(rough);
+    const auto view = cell_->render(flange, {{&cell_->hub(), reference_truth_}}, 1);
+    fine_ = new FineRegistration(register_fine_view(view, cell_->calibrated(), cell_->hub(),
+                                                    cell_->cell().bin.pose, rough, "fine_0.yml"));
+    tilted_ = new std::vector<TrainedModel>(tilted_fine_models(*fine_, view.left, 18, {0, 12, 24}));
+  }
+  static void TearDownTestSuite() {
+    delete tilted_;
+    delete fine_;
+    delete cell_;
+  }
+
+  static cell::PartRegistration registration() {
+    cell::PartRegistration r;
+    r.part = "wheel_hub";
+    r.fine_models = {fine_->registered};
+    for (const auto& t : *tilted_) r.fine_models.push_back(t.registered);
+    r.reference_pose = fine_->reference_pose;
+    r.reference_flange = fine_->reference_flange;
+    return r;
+  }
+
+  static Cell* cell_;
+  static Eigen::Isometry3d reference_truth_;
+  static FineRegistration* fine_;
+  static std::vector<TrainedModel>* tilted_;
+
+  static std::vector<vision::ShapeModel> models() {
+    std::vector<vision::ShapeModel> m = {fine_->model};
+    for (const auto& t : *tilted_) m.push_back(t.model);
+    return m;
+  }
+};
+
+Cell* PartPoseTest::cell_ = nullptr;
+Eigen::Isometry3d PartPoseTest::reference_truth_ = Eigen::Isometry3d::Identity();
+FineRegistration* PartPoseTest::fine_ = nullptr;
+std::vector<TrainedModel>* PartPoseTest::tilted_ = nullptr;
+
+TEST(FeatureSymmetry, FollowsTheFeatures) {
+  const auto hub = sim::load_part(config::default_config_path("parts/wheel_hub.yaml"));
+  const auto rod = sim::load_part(config::default_config_path("parts/connecting_rod.yaml"));
+  EXPECT_EQ(feature_symmetry(hub), 5);
+  EXPECT_EQ(feature_symmetry(rod), 1);
+  auto bore_only = hub;
+  bore_only.features.resize(1);
+  EXPECT_EQ(feature_symmetry(bore_only), 0);
+}
+
+TEST_F(PartPoseTest, RegistersTheReferencePartWithoutTruth) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  const double position_mm =
+      (fine_->reference_pose.translation() - reference_truth_.translation()).norm() * 1e3;
+  const double rotation_deg = rotation_error_deg(reference_truth_, fine_->reference_pose, 5);
+  std::cout
+      << "reference pose error: " << position_mm << " mm ("
+      << ((fine_->reference_pose.translation() - reference_truth_.translation()) * 1e3).transpose()
+      << "), " << rotation_deg << " deg; " << fine_->object.features_used.size()
+      << " features, model " << fine_->model.levels.front().points.size() << " points, distance "
+      << fine_->registered.distance << " m\n";
+  EXPECT_LT(position_mm, 1.0);  // nearly all depth, from the calibration's error
+  EXPECT_LT(rotation_deg, 0.1);
+  EXPECT_GE(fine_->registered.features.size(), 4U);
+  EXPECT_NEAR(fine_->registered.distance, 0.5, 0.01);
+  for (const auto& f : fine_->registered.features) EXPECT_GT(f.radius_px, 15) << f.id;
+}
+
+TEST_F(PartPoseTest, FineSearchMeetsTheAccuracyTargets) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  PartPoseEstimator estimator(cell_->hub(), registration(), models());
+  struct Case {
+    double x, y, turn_deg, tilt_deg, tilt_axis_deg;
+  };
+  // Flat and tilted parts anywhere on the floor, neighbours around each. Tilts of 12° and
+  // more are not in the set: there the first pass finds too few holes (see the report).
+  const std::vector<Case> cases = {{-0.10, 0.05, 5, 0, 0},
+                                   {0.12, -0.08, 133, 0, 0},
+                                   {0.0, 0.1, 250, 8, 30},
+                                   {0.08, 0.06, 300, 5, 200},
+                                   {-0.12, -0.1, 199, 10, 300}};
+  std::vector<double> position_mm, rotation_deg, offset_mm;
+  std::uint64_t seed = 10;
+  for (const auto& c : cases) {
+    const Eigen::Vector3d tilt_axis(std::cos(c.tilt_axis_deg * kDeg),
+                                    std::sin(c.tilt_axis_deg * kDeg), 0);
+    // Tilted parts rest on something under their low rim.
+    const double lift = 0.065 * std::sin(c.tilt_deg * kDeg) + 0.002;
+    const Eigen::Isometry3d truth = cell_->cell().bin.pose * Eigen::Translation3d(c.x, c.y, lift) *
+                                    Eigen::AngleAxisd(c.tilt_deg * kDeg, tilt_axis) *
+                                    Eigen::AngleAxisd(c.turn_deg * kDeg, Eigen::Vector3d::UnitZ());
+    const std::vector<Placed> parts = {
+        {&cell_->hub(), truth},
+        {&cell_->hub(), on_floor(*cell_, c.x + 0.14, c.y + 0.03, 40)},
+        {&cell_->hub(), on_floor(*cell_, c.x - 0.05, c.y - 0.135, 10)}};
+    // The detector's hint: a back-projection at the floor, centimetres off for a raised part.
+    const Eigen::Vector3d hint = truth.translation() + Eigen::Vector3d(0.006, -0.004, -lift);
+    const auto view = cell_->render(cell_->flange_above(hint), parts, ++seed);
+    const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+    ASSERT_TRUE(result.ok) << "tilt " << c.tilt_deg << " at " << c.x << ", " << c.y << ": "
+                           << result.reason;
+    position_mm.push_back((result.object.in_base.translation() - truth.translation()).norm() * 1e3);
+    rotation_deg.push_back(rotation_error_deg(truth, result.object.in_base, 5));
+    // What the grasp uses: the offset from the reference applied to the true reference.
+    const Eigen::Isometry3d moved =
+        result.object.in_base * fine_->reference_pose.inverse() * reference_truth_;
+    offset_mm.push_back((moved.translation() - truth.translation()).norm() * 1e3);
+    const Eigen::Vector3d error = (result.object.in_base.translation() - truth.translation()) * 1e3;
+    std::cout << "tilt " << c.tilt_deg << ": " << position_mm.back() << " mm (" << error.transpose()
+              << "), offset-moved " << offset_mm.back() << " mm, " << rotation_deg.back()
+              << " deg, " << result.object.features_used.size() << " features, " << result.stage_ms
+              << " ms, left score " << result.left_match.score << "\n";
+    for (const auto& f : result.features) {
+      if (f.used) {
+        EXPECT_LT(f.reprojection_residual_px, 1.0) << f.id;
+      }
+    }
+  }
+  std::cout << "median " << median(position_mm) << " mm (max "
+            << *std::max_element(position_mm.begin(), position_mm.end()) << "), "
+            << median(rotation_deg) << " deg (max "
+            << *std::max_element(rotation_deg.begin(), rotation_deg.end())
+            << "); the reference's truth moved by the 6-DOF offset: median " << median(offset_mm)
+            << " mm\n";
+  // In the base frame the calibration's errors count (0.6-0.9 mm, nearly all depth, with the
+  // calibration error of rendered_cell.hpp; 0.2-0.45 mm with the true rig); moved by the
+  // offset from the reference, which shares them, 0.1-0.3 mm remain.
+  EXPECT_LT(median(position_mm), 1.0);
+  EXPECT_LT(*std::max_element(position_mm.begin(), position_mm.end()), 1.5);
+  EXPECT_LT(median(offset_mm), 0.4);
+  EXPECT_LT(median(rotation_deg), 0.15);
+  EXPECT_LT(*std::max_element(rotation_deg.begin(), rotation_deg.end()), 0.3);
+}
+
+TEST_F(PartPoseTest, MoreModelsFromOtherViewsAndTheOverview) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  // Another fine view of the unmoved reference part, 25 mm aside along the image's y.
+  const auto flange = Eigen::Translation3d(0, 0.025, 0) * fine_->reference_flange;
+  const auto view = cell_->render(flange, {{&cell_->hub(), reference_truth_}}, 21);
+  const auto extra = train_fine_model(view, cell_->calibrated(), cell_->hub(),
+                                      fine_->reference_pose, "fine_1.yml");
+  ASSERT_TRUE(extra.ok) << extra.reason;
+  EXPECT_GE(extra.registered.features.size(), 4U);
+  EXPECT_EQ(extra.registered.file, "fine_1.yml");
+  ASSERT_EQ(tilted_->size(), 3U);
+  EXPECT_EQ(tilted_->front().registered.file, "fine_0_tilt0.yml");
+
+  // The overview model, found again in an overview with the part moved and turned: its
+  // origin is the image of the taught face's centre.
+  const Eigen::Isometry3d overview_left = cell::overview_camera_pose(cell_->cell());
+  const Eigen::Isometry3d overview_flange =
+      overview_left * cell_->calibrated().left_in_flange.inverse();
+  const auto overview = cell_->render(overview_flange, {{&cell_->hub(), reference_truth_}}, 22);
+  const auto model = register_overview_model(overview.left, cell_->calibrated(), overview_flange,
+                                             cell_->hub(), fine_->reference_pose, "overview.yml");
+  ASSERT_TRUE(model.ok) << model.reason;
+  EXPECT_TRUE(model.registered.features.empty());
+  EXPECT_NEAR(model.registered.distance, 1.4, 0.01);
+  const Eigen::Isometry3d moved = on_floor(*cell_, -0.12, 0.08, 50);
+  const auto scene = cell_->render(overview_flange, {{&cell_->hub(), moved}}, 23);
+  const auto matches = vision::find_shape_models(scene.left, {model.model});
+  ASSERT_FALSE(matches.empty());
+  const Eigen::Isometry3d left_in_base = overview_flange * cell_->calibrated().left_in_flange;
+  const Eigen::Vector2d expected = geometry::project(
+      cell_->calibrated().left, left_in_base.inverse() * (moved * Eigen::Vector3d(0, 0, 0.012)));
+  EXPECT_LT((Eigen::Vector2d(matches[0].x_px, matches[0].y_px) - expected).norm(), 1.0);
+}
+
+TEST_F(PartPoseTest, AbsentPartIsAFailureWithItsReason) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  PartPoseEstimator estimator(cell_->hub(), registration(), models());
+  const Eigen::Vector3d hint = cell_->cell().bin.pose * Eigen::Vector3d(0.05, 0.05, 0);
+  // Only a neighbour, well outside the search region around the hint.
+  const auto view = cell_->render(cell_->flange_above(hint),
+                                  {{&cell_->hub(), on_floor(*cell_, 0.05 + 0.16, 0.05, 0)}}, 3);
+  const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+  EXPECT_FALSE(result.ok);
+  EXPECT_EQ(result.reason, "part not found in left image");
+
+  auto bad = view;
+  bad.right = cv::Mat(100, 100, CV_8UC1, cv::Scalar(0));
+  const auto rejected = estimator.estimate(bad, cell_->calibrated(), {hint, std::nullopt});
+  EXPECT_FALSE(rejected.ok);
+  EXPECT_EQ(rejected.reason.rfind("right image: ", 0), 0U) << rejected.reason;
+}
+
+TEST_F(PartPoseTest, RegistrationWithoutThePartFails) {
+  const Eigen::Vector3d rough = cell_->cell().bin.pose * Eigen::Vector3d(0, 0, 0);
+  const auto view = cell_->render(cell_->flange_above(rough), {}, 5);
+  const auto fine = register_fine_view(view, cell_->calibrated(), cell_->hub(),
+                                       cell_->cell().bin.pose, rough, "fine_0.yml");
+  EXPECT_FALSE(fine.ok);
+  EXPECT_NE(fine.reason.find("no turn of the part"), std::string::npos) << fine.reason;
+}
+
+}  // namespace
+}  // namespace binpick::pose

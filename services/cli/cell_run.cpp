@@ -1,0 +1,486 @@
+#include "cell_run.hpp"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "binpick/bus/bus.hpp"
+#include "binpick/bus/qos.hpp"
+#include "binpick/cell/cell_config.hpp"
+#include "binpick/cell/cell_data.hpp"
+#include "binpick/config/config.hpp"
+#include "binpick/geometry/pose.hpp"
+#include "binpick/process/supervisor.hpp"
+#include "binpick/scenes/pose_error.hpp"
+#include "binpick/scenes/scenes.hpp"
+#include "binpick/sim/part.hpp"
+
+namespace binpick::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+constexpr double rad_to_deg = 180 / 3.14159265358979323846;
+
+// The cell's services in start order: the controller side first, the sequencer last, so that
+// its first requests find their peers.
+const std::vector<std::string> services = {
+    "sim", "robot-gateway", "camera", "detector", "pose-estimator", "grasp-planner", "sequencer"};
+
+// The CycleEvents that end a run (the sequencer's end_run kinds, and a robot fault).
+bool ends_run(const std::string& event) {
+  return event == "bin_empty" || event == "none_pickable" || event == "max_picks" ||
+         event == "stopped" || event == "error" || event == "fault";
+}
+
+std::atomic<bool> interrupted{false};
+
+class SetupError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+fs::path own_bin_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+
+// build/<flavour>/bin/binpick-<service>: this binary's folder for its own flavour, the
+// sibling flavour's folder for the other.
+fs::path executable(const std::string& service, const std::string& flavour) {
+  const auto own = own_bin_dir();
+  const auto dir = flavour == bus::Participant::vendor()
+                       ? own
+                       : own.parent_path().parent_path() / flavour / "bin";
+  const auto path = dir / ("binpick-" + service);
+  if (!fs::exists(path)) {
+    throw SetupError(path.string() + ": not built (the " + flavour + " flavour of binpick-" +
+                     service + ")");
+  }
+  return path;
+}
+
+int free_tcp_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  const bool ok = fd >= 0 && bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+                  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0;
+  if (fd >= 0) close(fd);
+  if (!ok) throw SetupError("no free TCP port on 127.0.0.1 for binpick-sim");
+  return ntohs(a.sin_port);
+}
+
+struct Attach {
+  std::int64_t stamp_ns = 0;
+  std::string part;
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+};
+
+struct PickLine {
+  msg::PickRecord record;
+  std::optional<scenes::PoseError> error;
+};
+
+// What the run saw on the bus; written by the subscribers' threads.
+struct Observed {
+  std::mutex mutex;
+  std::map<std::uint64_t, PickLine> picks;  // by pick_id: a resent record replaces
+  std::vector<std::uint64_t> printed;
+  std::vector<Attach> attaches;
+  std::optional<msg::sim::World> last_world;
+  bool faulted = false;
+  int collisions = 0;
+  std::optional<msg::CycleEvent> end;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const auto n = v.size();
+  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+}
+
+double max_of(const std::vector<double>& v) {
+  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+// "parts left, none pickable: flipped 2, on_edge 1; pose_failed 1" -> {flipped: 2, ...}.
+std::map<std::string, int> reason_counts(const std::string& detail) {
+  std::map<std::string, int> counts;
+  const auto colon = detail.find(": ");
+  if (colon == std::string::npos) return counts;
+  std::string list = detail.substr(colon + 2);
+  std::replace(list.begin(), list.end(), ';', ',');
+  std::istringstream items(list);
+  std::string item;
+  while (std::getline(items, item, ',')) {
+    std::istringstream words(item);
+    std::string name;
+    int count = 0;
+    if (words >> name >> count) counts[name] += count;
+  }
+  return counts;
+}
+
+std::string reason_name(const std::string& reason) {
+  const auto end = reason.find_first_of(": ");
+  return reason.substr(0, end);
+}
+
+struct Summary {
+  int parts = 0;
+  int picked = 0;
+  int left_in_bin = -1;  // sim: parts still in the bin at the end
+  std::map<std::string, int> not_pickable;
+  int attempts = 0;
+  std::map<std::string, int> failures;
+  int collisions = 0;
+  std::vector<double> error_mm, error_deg, detect_ms, pose_ms, grasp_ms, cycle_s;
+  std::string outcome;
+  std::string detail;
+};
+
+// The summary: {"parts", "picked", "not_pickable": {reason: count}, "attempts",
+// "failures": {reason: count}, "collisions", "pose_error_mm": {"median", "max"},
+// "pose_error_deg": {...}, "stage_ms": {"detect", "pose", "grasp"}, "cycle_s": {"median"}}.
+void write_json(const std::string& path, const Summary& s) {
+  const nlohmann::json j = {
+      {"parts", s.parts},
+      {"picked", s.picked},
+      {"not_pickable", s.not_pickable},
+      {"attempts", s.attempts},
+      {"failures", s.failures},
+      {"collisions", s.collisions},
+      {"pose_error_mm", {{"median", median(s.error_mm)}, {"max", max_of(s.error_mm)}}},
+      {"pose_error_deg", {{"median", median(s.error_deg)}, {"max", max_of(s.error_deg)}}},
+      {"stage_ms",
+       {{"detect", median(s.detect_ms)},
+        {"pose", median(s.pose_ms)},
+        {"grasp", median(s.grasp_ms)}}},
+      {"cycle_s", {{"median", median(s.cycle_s)}}},
+      {"left_in_bin", s.left_in_bin},
+      {"outcome", s.outcome},
+      {"detail", s.detail}};
+  std::ofstream out(path);
+  out << j.dump(2) << "\n";
+  if (!out) throw std::runtime_error(path + ": cannot write the JSON summary");
+}
+
+std::vector<std::string> service_args(const std::string& service, const CellRunOptions& o,
+                                      const cell::CellConfig& cell, const std::string& cell_path,
+                                      const fs::path& data, int sim_port) {
+  std::vector<std::string> a = {"--cell",      cell_path,  "--domain", std::to_string(o.domain),
+                                "--log-level", o.log_level};
+  if (service == "sim") {
+    a.insert(a.end(), {"--part", o.part, "--parts", std::to_string(o.parts), "--seed",
+                       std::to_string(o.seed), "--time-scale", fixed(o.time_scale, 6), "--port",
+                       std::to_string(sim_port)});
+    return a;
+  }
+  a.insert(a.end(), {"--data", data.string()});
+  if (service == "robot-gateway") {
+    a.insert(a.end(), {"--journal", (data / "journal" / "robot-gateway.journal").string()});
+    if (cell.controller.sim) {
+      a.insert(a.end(), {"--controller", "127.0.0.1:" + std::to_string(sim_port)});
+    } else if (!cell.controller.serial.empty()) {
+      a.insert(a.end(), {"--serial", cell.controller.serial, "--baud",
+                         std::to_string(cell.controller.baud)});
+    } else {
+      a.insert(a.end(),
+               {"--controller", cell.controller.host + ":" + std::to_string(cell.controller.port)});
+    }
+  }
+  if (service == "camera" && cell.controller.sim) a.insert(a.end(), {"--backend", "sim"});
+  // A site's settings for a service sit beside its cell file: <service>.yaml.
+  const auto settings = fs::path(cell_path).parent_path() / (service + ".yaml");
+  if (fs::is_regular_file(settings)) a.insert(a.end(), {"--config", settings.string()});
+  return a;
+}
+
+void print_pick(const PickLine& p) {
+  const auto& r = p.record;
+  std::cout << "pick " << r.pick_id << ": " << r.part;
+  if (r.status != msg::Status::ok) {
+    std::cout << " not picked (" << r.reason << "), " << r.attempts << " views\n";
+    return;
+  }
+  std::cout << " candidate " << r.candidate_id << " score " << fixed(r.candidate_score, 3)
+            << ", grasp " << r.grasp;
+  if (p.error) {
+    std::cout << ", pose error " << fixed(p.error->position * 1e3, 3) << " mm "
+              << fixed(p.error->angle * rad_to_deg, 3) << " deg";
+  }
+  std::cout << ", detect " << fixed(r.detect_ms, 0) << " ms, pose " << fixed(r.pose_ms, 0)
+            << " ms, grasp " << fixed(r.grasp_ms, 1) << " ms, " << r.attempts << " view"
+            << (r.attempts == 1 ? "" : "s") << ", "
+            << fixed(static_cast<double>(r.finished_ns - r.started_ns) * 1e-9, 1) << " s\n";
+}
+
+// The sim's truth of the part the gripper took during `record`, scored against its pose.
+std::optional<scenes::PoseError> score(const msg::PickRecord& record,
+                                       const std::vector<Attach>& attaches, int symmetry) {
+  for (auto it = attaches.rbegin(); it != attaches.rend(); ++it) {
+    if (it->stamp_ns < record.started_ns || it->stamp_ns > record.finished_ns) continue;
+    return scenes::pose_error(geometry::from_msg(record.pick_pose), it->truth, symmetry);
+  }
+  return std::nullopt;
+}
+
+int run(const CellRunOptions& o) {
+  const auto cell_path =
+      o.cell_path.empty() ? config::default_config_path("cell.yaml") : o.cell_path;
+  const auto cell = cell::load_cell_config(cell_path);
+  const fs::path data =
+      o.data_folder.empty() ? fs::path(cell.data_folder) : fs::path(o.data_folder);
+  const cell::CellData cell_data(data);
+  // The preparatory stage must have run: say so before anything starts.
+  for (const auto& file : {cell_data.stereo_file(), cell_data.hand_eye_file()}) {
+    if (!fs::is_regular_file(file)) {
+      throw SetupError(file.string() + ": missing (run binpick cell prepare first)");
+    }
+  }
+  cell::read_registration(cell_data, o.part);
+  const int symmetry =
+      scenes::taught_face(sim::load_part(config::default_config_path("parts/" + o.part + ".yaml")))
+          .symmetry;
+
+  std::vector<process::Program> programs;
+  const int sim_port = cell.controller.sim ? free_tcp_port() : 0;
+  const auto logs = data / "logs";
+  fs::create_directories(logs);
+  fs::create_directories(data / "journal");
+  for (const auto& service : services) {
+    if (service == "sim" && !cell.controller.sim) continue;
+    const auto it = o.flavours.find(service);
+    const auto flavour =
+        it == o.flavours.end() ? std::string(bus::Participant::vendor()) : it->second;
+    programs.push_back({.name = service,
+                        .path = executable(service, flavour).string(),
+                        .args = service_args(service, o, cell, cell_path, data, sim_port),
+                        .log_file = (logs / (service + ".log")).string()});
+  }
+
+  Observed seen;
+  bus::Participant participant({.domain_id = o.domain,
+                                .name = "binpick-cell-run",
+                                .qos = bus::load_qos_config(bus::default_qos_path())});
+  bus::Subscriber<msg::PickRecord> picks_in(
+      participant, bus::topics::pick_record, {.on_data = [&](const msg::PickRecord& r) {
+        if (r.cell_id != cell.cell_id) return;
+        const std::lock_guard lock(seen.mutex);
+        seen.picks[r.pick_id] = {
+            r, r.status == msg::Status::ok ? score(r, seen.attaches, symmetry) : std::nullopt};
+      }});
+  bus::Subscriber<msg::CycleEvent> events_in(participant, bus::topics::cycle_event,
+                                             {.on_data = [&](const msg::CycleEvent& e) {
+                                               if (e.header.cell_id != cell.cell_id) return;
+                                               const std::lock_guard lock(seen.mutex);
+                                               if (ends_run(e.event) && !seen.end) seen.end = e;
+                                             }});
+  bus::Subscriber<msg::RobotState> robot_in(
+      participant, bus::topics::robot_state, {.on_data = [&](const msg::RobotState& s) {
+        if (s.cell_id != cell.cell_id) return;
+        const std::lock_guard lock(seen.mutex);
+        if (s.fault && !seen.faulted && s.fault_reason.find("ollision") != std::string::npos) {
+          ++seen.collisions;
+        }
+        seen.faulted = s.fault;
+      }});
+  bus::Subscriber<msg::sim::World> world_in(
+      participant, bus::topics::sim_world, {.on_data = [&](const msg::sim::World& w) {
+        if (w.header.cell_id != cell.cell_id) return;
+        const std::lock_guard lock(seen.mutex);
+        // A part is attached: its pose just before is the truth its pick is scored against.
+        if (w.held_part >= 0 && seen.last_world && seen.last_world->held_part != w.held_part) {
+          for (const auto& p : seen.last_world->parts) {
+            if (static_cast<int>(p.id) != w.held_part) continue;
+            seen.attaches.push_back({w.header.stamp_ns, p.part, geometry::from_msg(p.pose)});
+          }
+        }
+        seen.last_world = w;
+      }});
+
+  std::cout << "cell " << cell.cell_id << ": " << (cell.controller.sim ? "simulated, " : "")
+            << o.parts << " x " << o.part << ", data " << data.string() << ", logs "
+            << logs.string() << "\n"
+            << std::flush;
+  process::Supervisor supervisor({}, [](const process::SupervisorEvent& e) {
+    if (e.kind != process::SupervisorEvent::Kind::started) {
+      std::cout << "supervisor: " << process::describe(e) << "\n" << std::flush;
+    }
+  });
+  for (auto& p : programs) supervisor.add(std::move(p));
+
+  const auto deadline = Clock::now() + std::chrono::duration<double>(o.timeout_s);
+  std::string stop_cause;
+  for (;;) {
+    supervisor.poll();
+    {
+      const std::lock_guard lock(seen.mutex);
+      for (const auto& [id, line] : seen.picks) {
+        if (std::find(seen.printed.begin(), seen.printed.end(), id) != seen.printed.end()) continue;
+        print_pick(line);
+        seen.printed.push_back(id);
+      }
+      if (seen.end) break;
+    }
+    if (interrupted) {
+      stop_cause = "interrupted";
+      break;
+    }
+    if (Clock::now() > deadline) {
+      stop_cause = "timeout after " + fixed(o.timeout_s, 0) + " s";
+      break;
+    }
+    std::cout << std::flush;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  // The last records of a run may trail its end event by a moment.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  supervisor.stop();
+
+  Summary s;
+  s.parts = o.parts;
+  const std::lock_guard lock(seen.mutex);
+  for (const auto& [id, line] : seen.picks) {
+    if (std::find(seen.printed.begin(), seen.printed.end(), id) == seen.printed.end()) {
+      print_pick(line);
+    }
+    const auto& r = line.record;
+    s.attempts += static_cast<int>(r.attempts);
+    if (r.status != msg::Status::ok) {
+      ++s.failures[reason_name(r.reason)];
+      continue;
+    }
+    ++s.picked;
+    if (line.error) {
+      s.error_mm.push_back(line.error->position * 1e3);
+      s.error_deg.push_back(line.error->angle * rad_to_deg);
+    }
+    s.detect_ms.push_back(r.detect_ms);
+    s.pose_ms.push_back(r.pose_ms);
+    s.grasp_ms.push_back(r.grasp_ms);
+    s.cycle_s.push_back(static_cast<double>(r.finished_ns - r.started_ns) * 1e-9);
+  }
+  s.collisions = seen.collisions;
+  if (seen.last_world) s.left_in_bin = static_cast<int>(seen.last_world->parts.size());
+  s.outcome = seen.end ? seen.end->event : stop_cause;
+  s.detail = seen.end ? seen.end->detail : stop_cause;
+  if (s.outcome == "none_pickable") s.not_pickable = reason_counts(s.detail);
+
+  std::cout << "\n" << s.outcome << ": " << s.detail << "\n";
+  std::cout << "picked " << s.picked << " of " << s.parts;
+  if (s.left_in_bin >= 0) std::cout << " (" << s.left_in_bin << " left in the bin)";
+  std::cout << ", " << s.attempts << " views, " << s.collisions << " collisions\n";
+  if (!s.error_mm.empty()) {
+    std::cout << "pose error vs the sim's truth: median " << fixed(median(s.error_mm), 3)
+              << " mm / " << fixed(median(s.error_deg), 3) << " deg, max "
+              << fixed(max_of(s.error_mm), 3) << " mm / " << fixed(max_of(s.error_deg), 3)
+              << " deg\n";
+  }
+  if (s.picked > 0) {
+    std::cout << "compute per pick (median): detect " << fixed(median(s.detect_ms), 1)
+              << " ms, pose " << fixed(median(s.pose_ms), 1) << " ms, grasp "
+              << fixed(median(s.grasp_ms), 1) << " ms; cycle " << fixed(median(s.cycle_s), 1)
+              << " s\n";
+  }
+  if (!o.json_path.empty()) write_json(o.json_path, s);
+  const bool finished =
+      s.outcome == "bin_empty" || s.outcome == "none_pickable" || s.outcome == "max_picks";
+  return finished && s.collisions == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int run_cell_run(const CellRunOptions& options) {
+  std::signal(SIGINT, [](int) { interrupted = true; });
+  std::signal(SIGTERM, [](int) { interrupted = true; });
+  try {
+    return run(options);
+  } catch (const config::ConfigError& e) {
+    std::cerr << e.what() << "\n";
+  } catch (const SetupError& e) {
+    std::cerr << "binpick cell run: " << e.what() << "\n";
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "binpick cell run: " << e.what() << "\n";
+  }
+  return 2;
+}
+
+int cell_run(config::ArgReader args) {
+  CellRunOptions o;
+  while (args.next()) {
+    if (args.is("--config") || args.is("--cell")) {
+      o.cell_path = args.value();
+    } else if (args.is("--data")) {
+      o.data_folder = args.value();
+    } else if (args.is("--part")) {
+      o.part = args.value();
+    } else if (args.is("--parts")) {
+      o.parts = static_cast<int>(args.integer(1, 200));
+    } else if (args.is("--seed")) {
+      o.seed = static_cast<std::uint64_t>(args.integer(0, INT64_MAX));
+    } else if (args.is("--time-scale")) {
+      o.time_scale = args.number(0.001, 1000);
+    } else if (args.is("--domain")) {
+      o.domain = static_cast<int>(args.integer(0, 232));
+    } else if (args.is("--json")) {
+      o.json_path = args.value();
+    } else if (args.is("--timeout")) {
+      o.timeout_s = args.number(1, 7 * 24 * 3600);
+    } else if (args.is("--log-level")) {
+      o.log_level = args.value();
+      if (o.log_level != "debug" && o.log_level != "info" && o.log_level != "warn" &&
+          o.log_level != "error") {
+        args.fail("--log-level: expected debug, info, warn or error");
+      }
+    } else if (args.is("--flavour")) {
+      std::istringstream items(args.value());
+      std::string item;
+      while (std::getline(items, item, ',')) {
+        const auto eq = item.find('=');
+        const auto service = item.substr(0, eq);
+        const auto flavour = eq == std::string::npos ? "" : item.substr(eq + 1);
+        if (std::find(services.begin(), services.end(), service) == services.end()) {
+          args.fail("--flavour: unknown service '" + service +
+                    "' (sim, robot-gateway, camera, detector, pose-estimator, grasp-planner, "
+                    "sequencer)");
+        }
+        if (flavour != "fastdds" && flavour != "cyclonedds") {
+          args.fail("--flavour: expected " + service + "=fastdds or " + service + "=cyclonedds");
+        }
+        o.flavours[service] = flavour;
+      }
+    } else {
+      args.unknown();
+    }
+  }
+  return run_cell_run(o);
+}
+
+}  // namespace binpick::cli

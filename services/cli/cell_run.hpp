@@ -1,0 +1,39 @@
+// `binpick cell run`: the whole cell as separate processes (DESIGN §2, §6): binpick-sim when
+// the cell's controller is the sim, the robot gateway, camera, detector, pose estimator,
+// grasp planner and sequencer, each supervised (restarted with back-off when it exits); runs
+// until the sequencer finishes the bin (empty, or parts left that none can be picked) or stops
+// on a fault, prints a pick report and stops everything. In the sim, every pick is scored
+// against the sim's truth (sim/World) — for the report only; nothing flows back.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "binpick/config/args.hpp"
+
+namespace binpick::cli {
+
+struct CellRunOptions {
+  std::string cell_path;    // default: config/cell.yaml of this installation
+  std::string data_folder;  // default: the cell file's data_folder
+  std::string part = "wheel_hub";
+  int parts = 20;
+  std::uint64_t seed = 1;
+  double time_scale = 1;  // binpick-sim's motions this many times faster
+  int domain = 0;
+  std::string json_path;
+  // Service (camera, detector, pose-estimator, grasp-planner, sequencer, robot-gateway, sim)
+  // -> DDS flavour (fastdds, cyclonedds) of its executable; the rest: this binary's flavour.
+  std::map<std::string, std::string> flavours;
+  std::string log_level = "info";  // of the services (their logs go to <data>/logs/)
+  double timeout_s = 3600;         // the run is stopped after this long
+};
+
+// 0: the bin was finished (empty, or only unpickable parts left); 1: stopped on a fault, a
+// collision or the timeout; 2: a setup error (one line on stderr).
+int run_cell_run(const CellRunOptions& options);
+// The options after `cell run` (usage errors exit 2), then run_cell_run.
+int cell_run(config::ArgReader args);
+
+}  // namespace binpick::cli

@@ -1,0 +1,42 @@
+// binpick-detector on the bus: StereoFrame (purpose OVERVIEW, this cell's) in, Candidates out,
+// echoing the frame's request id (DESIGN §2, §6). A frame that failed or whose image cannot be
+// searched is answered FAILED with the reason; no match is OK with no items (the sequencer's
+// "bin empty"). A repeated request id gets the same reply again from a small cache.
+#pragma once
+
+#include <deque>
+#include <opencv2/core.hpp>
+
+#include "binpick/bus/bus.hpp"
+#include "binpick/service/service.hpp"
+#include "detector.hpp"
+
+namespace binpick::detector {
+
+struct NodeSettings {
+  std::size_t remembered_replies = 8;  // replies kept for repeated request ids
+};
+
+// The overview image as a CV_8UC1 matrix: mono8 (a view of the sample's data) or bgr8
+// (converted). Throws DetectError for an empty image, a step or data size that does not hold
+// the rows, or another encoding.
+cv::Mat grey_image(const msg::Image& image);
+
+class DetectorNode : public service::Node {
+ public:
+  DetectorNode(service::Runtime& runtime, CandidateDetector detector,
+               const NodeSettings& settings = {});
+
+ private:
+  void on_frame(const msg::StereoFrame& frame);
+  msg::Candidates answer(const msg::StereoFrame& frame);
+
+  service::Runtime& runtime_;
+  CandidateDetector detector_;
+  NodeSettings settings_;
+  bus::Publisher<msg::Candidates> candidates_out_;
+  std::deque<msg::Candidates> replies_;          // the frame thread's own
+  bus::Subscriber<msg::StereoFrame> frames_in_;  // last: its thread uses everything above
+};
+
+}  // namespace binpick::detector

@@ -1,0 +1,232 @@
+#include "grasp_planner_node.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include "binpick/cell/cell_config.hpp"
+#include "binpick/config/config.hpp"
+#include "binpick/geometry/pose.hpp"
+#include "binpick/log/log.hpp"
+
+namespace binpick::grasp_planner {
+
+namespace {
+
+std::string known_parts(const std::vector<RegisteredPart>& parts) {
+  std::string names;
+  for (const auto& p : parts) names += (names.empty() ? "" : ", ") + p.model->part.name;
+  return names;
+}
+
+const RegisteredPart* find_part(const std::vector<RegisteredPart>& parts, const std::string& name) {
+  for (const auto& p : parts) {
+    if (p.model->part.name == name) return &p;
+  }
+  return nullptr;
+}
+
+std::vector<std::shared_ptr<const sim::PartModel>> models(
+    const std::vector<RegisteredPart>& parts) {
+  std::vector<std::shared_ptr<const sim::PartModel>> out;
+  for (const auto& p : parts) out.push_back(p.model);
+  return out;
+}
+
+}  // namespace
+
+sim::PartModel taught_model(sim::PartModel model, const cell::PartRegistration& registration,
+                            const std::string& registration_file) {
+  if (registration.grasps.empty()) {
+    throw config::ConfigError(registration_file, 0, "grasps",
+                              "no taught grasp of part '" + registration.part +
+                                  "' (teach one with binpick cell prepare)");
+  }
+  const Eigen::Isometry3d part_inverse = registration.reference_pose.inverse();
+  model.part.grasps.clear();
+  for (const cell::TaughtGrasp& taught : registration.grasps) {
+    sim::Grasp g;
+    g.id = taught.id;
+    g.pose = part_inverse * taught.tool_in_base;
+    g.opening = taught.opening;
+    g.rotational_symmetry = taught.symmetry_order;
+    model.part.grasps.push_back(std::move(g));
+  }
+  return model;
+}
+
+std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
+                                                  const std::vector<std::string>& parts) {
+  const std::vector<std::string> names = parts.empty() ? data.registered_parts() : parts;
+  if (names.empty()) {
+    throw config::ConfigError((data.root() / "parts").string(), 0, "",
+                              "no registered part (run binpick cell prepare, or give --data)");
+  }
+  std::vector<RegisteredPart> out;
+  for (const std::string& name : names) {
+    const cell::PartRegistration registration = cell::read_registration(data, name);
+    sim::PartModel model = sim::make_part_model(
+        sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
+    out.push_back({std::make_shared<const sim::PartModel>(taught_model(
+                       std::move(model), registration, data.registration_file(name).string())),
+                   registration.reference_pose});
+  }
+  return out;
+}
+
+std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates,
+                                               std::uint32_t target_id,
+                                               const std::vector<RegisteredPart>& parts,
+                                               const Eigen::Isometry3d& overview_camera,
+                                               const sim::Bin& bin,
+                                               const std::set<std::uint32_t>& skip) {
+  const Eigen::Matrix3d bin_rotation = bin.pose.linear();
+  const Eigen::Vector3d up = bin_rotation.col(2);
+  // A positive image angle turns the part about the camera's z (from image x towards y); seen
+  // about the bin's z that is the turn with the sign of their dot product (-1 looking down).
+  const double sense = overview_camera.linear().col(2).dot(up) < 0 ? -1.0 : 1.0;
+  std::vector<grasp::KnownPart> out;
+  for (const msg::Candidate& c : candidates.items) {
+    if (c.id == target_id || skip.contains(c.id)) continue;
+    if (c.id > static_cast<std::uint32_t>(std::numeric_limits<int>::max())) continue;
+    const RegisteredPart* part = find_part(parts, c.part);
+    if (part == nullptr) continue;
+    if (!std::isfinite(c.position.x) || !std::isfinite(c.position.y) ||
+        !std::isfinite(c.position.z) || !std::isfinite(c.angle)) {
+      continue;
+    }
+    const Eigen::Vector3d position(c.position.x, c.position.y, c.position.z);
+    // The reference's heading: its x projected into the bin's floor plane (a reference
+    // standing on edge has none; then the bin's x).
+    const Eigen::Vector3d x = bin_rotation.transpose() * part->reference_pose.linear().col(0);
+    const double heading = std::hypot(x.x(), x.y()) > 1e-6 ? std::atan2(x.y(), x.x()) : 0.0;
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.translation() = position;
+    pose.linear() =
+        bin_rotation *
+        Eigen::AngleAxisd(heading + sense * c.angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(pose)});
+  }
+  return out;
+}
+
+GraspPlannerNode::GraspPlannerNode(service::Runtime& runtime, std::vector<RegisteredPart> parts,
+                                   const NodeSettings& settings)
+    : runtime_(runtime),
+      settings_(settings),
+      parts_(std::move(parts)),
+      planner_(runtime.cell().bin, models(parts_), settings.planner),
+      overview_camera_(cell::overview_camera_pose(runtime.cell())),
+      plans_out_(runtime.participant(), bus::topics::grasp_plan),
+      robot_in_(runtime.participant(), bus::topics::robot_state,
+                {.on_data =
+                     [this](const msg::RobotState& s) {
+                       if (s.cell_id != runtime_.cell_id()) return;
+                       const std::lock_guard lock(mutex_);
+                       robot_ = s;
+                     }}),
+      candidates_in_(
+          runtime.participant(), bus::topics::candidates,
+          {.on_data =
+               [this](const msg::Candidates& c) {
+                 if (c.header.cell_id != runtime_.cell_id()) return;
+                 if (c.status != msg::Status::ok) return;
+                 const std::lock_guard lock(mutex_);
+                 // A new overview: every candidate lies where it was seen.
+                 if (!candidates_ || candidates_->header.request_id != c.header.request_id) {
+                   planned_.clear();
+                 }
+                 candidates_ = c;
+               }}),
+      estimates_in_(runtime.participant(), bus::topics::pose_estimate,
+                    {.on_data = [this](const msg::PoseEstimate& e) { on_estimate(e); }}) {
+  LOG_INFO << "planning for " << known_parts(parts_)
+           << (settings_.others_from_candidates ? ", the other candidates as obstacles"
+                                                : ", no other parts as obstacles");
+}
+
+void GraspPlannerNode::on_estimate(const msg::PoseEstimate& estimate) {
+  if (estimate.header.cell_id != runtime_.cell_id()) return;  // another cell's planner answers
+  const auto id = estimate.header.request_id;
+  for (const auto& r : replies_) {
+    if (r.header.request_id == id) {
+      BINPICK_LOG(debug, id) << "repeated request: the same GraspPlan again";
+      plans_out_.write(r);
+      return;
+    }
+  }
+  auto [plan, remember] = answer(estimate);
+  if (!plans_out_.write(plan)) {
+    BINPICK_LOG(error, id) << "GraspPlan not written";
+  }
+  if (!remember) return;
+  replies_.push_back(std::move(plan));
+  if (replies_.size() > settings_.remembered_plans) replies_.pop_front();
+}
+
+GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estimate) {
+  const auto id = estimate.header.request_id;
+  msg::GraspPlan reply;
+  const auto done = [&](msg::GraspPlan plan, bool remember = true) {
+    plan.header = runtime_.header(id);
+    return Reply{std::move(plan), remember};
+  };
+  if (estimate.status != msg::Status::ok) {
+    reply.status = msg::Status::failed;
+    reply.reason = "no pose: " + estimate.reason;
+    BINPICK_LOG(info, id) << reply.reason;
+    return done(reply);
+  }
+  if (find_part(parts_, estimate.part) == nullptr) {
+    reply.status = msg::Status::rejected;
+    reply.reason =
+        "unknown part \"" + estimate.part + "\" (this planner has " + known_parts(parts_) + ")";
+    BINPICK_LOG(warn, id) << reply.reason;
+    return done(reply);
+  }
+  grasp::Request request;
+  request.part = estimate.part;
+  request.pose = estimate.pose;
+  {
+    const std::lock_guard lock(mutex_);
+    if (!robot_) {
+      reply.status = msg::Status::failed;
+      reply.reason = "no robot state: no RobotState from the robot gateway yet";
+      BINPICK_LOG(warn, id) << reply.reason;
+      // The same estimate may get a plan once RobotState is in: not remembered.
+      return done(reply, false);
+    }
+    request.start = robot_->flange_pose;
+    if (settings_.others_from_candidates && candidates_) {
+      request.others = rough_neighbours(*candidates_, estimate.candidate_id, parts_,
+                                        overview_camera_, runtime_.cell().bin, planned_);
+    }
+  }
+  try {
+    const auto t0 = std::chrono::steady_clock::now();
+    const grasp::Plan plan = planner_.plan(request);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    char timing[96];
+    std::snprintf(timing, sizeof timing, " (%zu attempts, %zu other parts) in %.2f ms",
+                  plan.attempts.size(), request.others.size(), ms);
+    BINPICK_LOG(info, id) << estimate.part << " candidate " << estimate.candidate_id << ": "
+                          << (plan.ok() ? "plan " : "refused: ") << plan.reason << timing;
+    if (plan.ok()) {
+      const std::lock_guard lock(mutex_);
+      planned_.insert(estimate.candidate_id);
+    }
+    reply = grasp::to_message(plan);
+  } catch (const std::invalid_argument& e) {
+    // A bad sample (a non-finite pose, a quaternion that is not unit): the estimator's bug,
+    // not a reason to stop planning.
+    reply.status = msg::Status::rejected;
+    reply.reason = std::string("bad input: ") + e.what();
+    BINPICK_LOG(warn, id) << reply.reason;
+  }
+  return done(reply);
+}
+
+}  // namespace binpick::grasp_planner

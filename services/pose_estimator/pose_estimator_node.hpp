@@ -1,0 +1,53 @@
+// binpick-pose-estimator on the bus: StereoFrame (purpose FINE, this cell) in, PoseEstimate
+// out, echoing the request id (DESIGN §2, §6). The fine search is common/pose's; this is the
+// bus edge: frames to images, results to the message, a cache of replies so a repeated
+// request id gets the same reply, and every bad frame answered rather than dropped.
+#pragma once
+
+#include <deque>
+#include <map>
+#include <string>
+
+#include "binpick/bus/bus.hpp"
+#include "binpick/pose/part_pose.hpp"
+#include "binpick/service/service.hpp"
+
+namespace binpick::pose_estimator {
+
+struct NodeSettings {
+  pose::FineSearchOptions search;
+  std::size_t remembered_replies = 16;
+};
+
+// What the node measures with: the calibrated rig and one fine search per registered part.
+struct CellModels {
+  geometry::StereoRig rig;
+  std::map<std::string, pose::PartPoseEstimator> parts;
+};
+
+// Reads the cell folder: calibration/stereo.yaml, calibration/hand_eye.yaml and every
+// parts/<part>/registration.yaml with its models, the part files from the config folder.
+// Throws config::ConfigError naming the file and the problem (also for no registered part).
+CellModels load_cell_models(const cell::CellData& data, const pose::FineSearchOptions& search);
+
+// The reply to one frame (no bus): REJECTED for frames that cannot be measured (no images,
+// wrong encoding or size, an unregistered part), FAILED when the fine search fails.
+msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
+                           const msg::Header& header);
+
+class PoseEstimatorNode : public service::Node {
+ public:
+  PoseEstimatorNode(service::Runtime& runtime, CellModels models, const NodeSettings& settings);
+
+ private:
+  void on_frame(const msg::StereoFrame& frame);
+
+  service::Runtime& runtime_;
+  CellModels models_;
+  NodeSettings settings_;
+  bus::Publisher<msg::PoseEstimate> estimates_out_;
+  std::deque<msg::PoseEstimate> replies_;        // the frame thread's own
+  bus::Subscriber<msg::StereoFrame> frames_in_;  // last: its thread uses everything above
+};
+
+}  // namespace binpick::pose_estimator

@@ -1,0 +1,193 @@
+#include "journal.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+namespace binpick::sequencer {
+namespace {
+
+using nlohmann::json;
+
+json pose_json(const msg::Pose& p) {
+  return {p.position.x,    p.position.y,    p.position.z,   p.orientation.x,
+          p.orientation.y, p.orientation.z, p.orientation.w};
+}
+
+msg::Pose pose_from(const json& j) {
+  msg::Pose p;
+  p.position = {j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>()};
+  p.orientation = {j.at(3).get<double>(), j.at(4).get<double>(), j.at(5).get<double>(),
+                   j.at(6).get<double>()};
+  return p;
+}
+
+json record_json(const msg::PickRecord& r) {
+  const auto& o = r.offset;
+  return {{"part", r.part},
+          {"status", static_cast<std::uint32_t>(r.status)},
+          {"reason", r.reason},
+          {"grasp_id", r.grasp_id},
+          {"attempts", r.attempts},
+          {"pick_pose", pose_json(r.pick_pose)},
+          {"offset", {o.tx, o.ty, o.tz, o.rx, o.ry, o.rz}},
+          {"started_ns", r.started_ns},
+          {"finished_ns", r.finished_ns},
+          {"grasp", r.grasp},
+          {"candidate_id", r.candidate_id},
+          {"candidate_score", r.candidate_score},
+          {"detect_ms", r.detect_ms},
+          {"pose_ms", r.pose_ms},
+          {"grasp_ms", r.grasp_ms}};
+}
+
+msg::PickRecord record_from(const json& j, std::uint64_t pick_id) {
+  msg::PickRecord r;
+  r.pick_id = pick_id;
+  r.part = j.at("part").get<std::string>();
+  r.status = static_cast<msg::Status>(j.at("status").get<std::uint32_t>());
+  r.reason = j.at("reason").get<std::string>();
+  r.grasp_id = j.at("grasp_id").get<std::uint32_t>();
+  r.attempts = j.at("attempts").get<std::uint32_t>();
+  r.pick_pose = pose_from(j.at("pick_pose"));
+  const auto& o = j.at("offset");
+  r.offset = {o.at(0).get<double>(), o.at(1).get<double>(), o.at(2).get<double>(),
+              o.at(3).get<double>(), o.at(4).get<double>(), o.at(5).get<double>()};
+  r.started_ns = j.at("started_ns").get<std::int64_t>();
+  r.finished_ns = j.at("finished_ns").get<std::int64_t>();
+  r.grasp = j.at("grasp").get<std::string>();
+  r.candidate_id = j.at("candidate_id").get<std::uint32_t>();
+  r.candidate_score = j.at("candidate_score").get<double>();
+  r.detect_ms = j.at("detect_ms").get<double>();
+  r.pose_ms = j.at("pose_ms").get<double>();
+  r.grasp_ms = j.at("grasp_ms").get<double>();
+  return r;
+}
+
+json segment_json(const Segment& s) {
+  json waypoints = json::array();
+  for (const auto& w : s.waypoints) {
+    waypoints.push_back({{"kind", static_cast<std::uint32_t>(w.kind)},
+                         {"pose", pose_json(w.flange_pose)},
+                         {"gripper", static_cast<std::uint32_t>(w.gripper)},
+                         {"opening", w.gripper_opening},
+                         {"speed", w.speed}});
+  }
+  return {{"phase", s.phase}, {"waypoints", waypoints}};
+}
+
+Segment segment_from(const json& j) {
+  Segment s;
+  s.phase = j.at("phase").get<std::string>();
+  for (const auto& w : j.at("waypoints")) {
+    msg::Waypoint p;
+    p.kind = static_cast<msg::WaypointKind>(w.at("kind").get<std::uint32_t>());
+    p.flange_pose = pose_from(w.at("pose"));
+    p.gripper = static_cast<msg::GripperAction>(w.at("gripper").get<std::uint32_t>());
+    p.gripper_opening = w.at("opening").get<double>();
+    p.speed = w.at("speed").get<double>();
+    s.waypoints.push_back(std::move(p));
+  }
+  return s;
+}
+
+void write_durably(const std::string& path, const std::string& text, int flags) {
+  const int fd = open(path.c_str(), flags | O_WRONLY | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
+  const bool ok =
+      write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && fsync(fd) == 0;
+  const int error = errno;
+  close(fd);
+  if (!ok) throw std::runtime_error("cannot write " + path + ": " + std::strerror(error));
+}
+
+}  // namespace
+
+std::string to_line(const PickEntry& e) {
+  json segments = json::array();
+  for (const auto& s : e.segments) segments.push_back(segment_json(s));
+  return json{{"pick", e.pick_id},
+              {"state", e.state},
+              {"request", e.request_id},
+              {"attempt", e.attempt},
+              {"record", record_json(e.record)},
+              {"segments", segments},
+              {"segment", e.segment}}
+      .dump();
+}
+
+std::optional<PickEntry> from_line(const std::string& line) {
+  try {
+    const auto j = json::parse(line);
+    PickEntry e;
+    e.pick_id = j.at("pick").get<std::uint64_t>();
+    e.state = j.at("state").get<std::string>();
+    e.request_id = j.at("request").get<std::uint64_t>();
+    e.attempt = j.at("attempt").get<std::uint32_t>();
+    e.record = record_from(j.at("record"), e.pick_id);
+    for (const auto& s : j.at("segments")) e.segments.push_back(segment_from(s));
+    e.segment = j.at("segment").get<std::size_t>();
+    return e;
+  } catch (const json::exception&) {
+    return std::nullopt;
+  }
+}
+
+PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
+  if (path_.empty()) return;
+  std::ifstream in(path_);
+  std::string text;
+  auto& r = recovered_;
+  while (std::getline(in, text)) {
+    // A line without its newline was cut short by a crash: not a record.
+    if (in.eof()) break;
+    const auto ids = json::parse(text, nullptr, false);
+    if (ids.is_object() && ids.contains("ids")) {
+      r.last_pick_id = std::max(r.last_pick_id, ids["ids"].value("pick", std::uint64_t{0}));
+      r.last_request_id =
+          std::max(r.last_request_id, ids["ids"].value("request", std::uint64_t{0}));
+      continue;
+    }
+    const auto e = from_line(text);
+    if (!e) continue;
+    r.last_pick_id = std::max(r.last_pick_id, e->pick_id);
+    r.last_request_id = std::max(r.last_request_id, e->request_id);
+    if (e->state == "closed") {
+      r.last_closed = e->record;
+      if (r.open && r.open->pick_id == e->pick_id) r.open.reset();
+    } else {
+      r.open = *e;
+    }
+  }
+  in.close();
+  // Compacted (the ids, the last closed pick, the open pick) through a temporary file and
+  // rename, so that a crash leaves the old or the new journal.
+  std::string compact =
+      json{{"ids", {{"pick", r.last_pick_id}, {"request", r.last_request_id}}}}.dump() + "\n";
+  if (r.last_closed) {
+    PickEntry closed;
+    closed.pick_id = r.last_closed->pick_id;
+    closed.state = "closed";
+    closed.record = *r.last_closed;
+    compact += to_line(closed) + "\n";
+  }
+  if (r.open) compact += to_line(*r.open) + "\n";
+  const auto temporary = path_ + ".new";
+  write_durably(temporary, compact, O_CREAT | O_TRUNC);
+  if (std::rename(temporary.c_str(), path_.c_str()) != 0) {
+    throw std::runtime_error("cannot replace " + path_ + ": " + std::strerror(errno));
+  }
+}
+
+void PickJournal::append(const PickEntry& entry) {
+  if (!path_.empty()) write_durably(path_, to_line(entry) + "\n", O_CREAT | O_APPEND);
+}
+
+}  // namespace binpick::sequencer

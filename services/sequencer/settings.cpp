@@ -1,0 +1,85 @@
+#include "settings.hpp"
+
+#include <cmath>
+
+#include "binpick/config/config.hpp"
+
+namespace binpick::sequencer {
+
+const char* const settings_usage =
+    R"(settings file (SI units, angles in degrees; every key optional):
+  deadlines_s: {move: 30, overview: 10, pose: 10, grasp: 10, state: 2}
+                          one try of each request: a robot move; overview capture to
+                          Candidates; fine capture to PoseEstimate; PoseEstimate to GraspPlan;
+                          the RobotState after the gripper closed
+  tries: 3                sends of one request id (resent unchanged) before its failure branch
+  tilts:                  views tried, in order, when the pose of a candidate fails
+    - {axis: x, deg: 15}  (about the camera's X or Y, through the point it looks at)
+    - {axis: x, deg: -15}
+    - {axis: y, deg: 15}
+    - {axis: y, deg: -15}
+  max_candidates: 10      candidates tried per overview, best score first
+  rescan: after_pick      after_pick: a new overview after every pick (a pick disturbs the
+                          pile); when_spent: only when the candidates are used up
+  max_picks: 0            end the run after this many placed parts (0: no limit)
+  max_failed_overviews: 3     overviews in a row without Candidates before the run ends
+  max_fruitless_overviews: 3  overviews in a row without a pick before "none pickable"
+  save_failures: true     frames and results of failed attempts under <data>/failures/
+  speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
+                          (0: the planner's own)
+  autostart: true         run at once; false: wait for `binpick cell start`
+)";
+
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180;
+
+}  // namespace
+
+Settings load_settings(const std::string& path) {
+  Settings s;
+  if (path.empty()) return s;
+  const auto top = config::load_file(path).as_map(
+      {"deadlines_s", "tries", "tilts", "max_candidates", "rescan", "max_picks",
+       "max_failed_overviews", "max_fruitless_overviews", "save_failures", "speeds", "autostart"});
+  if (const auto v = top.optional("deadlines_s")) {
+    const auto m = v->as_map({"move", "overview", "pose", "grasp", "state"});
+    s.move_deadline = m.get("move", s.move_deadline, 0.01, 3600);
+    s.overview_deadline = m.get("overview", s.overview_deadline, 0.01, 3600);
+    s.pose_deadline = m.get("pose", s.pose_deadline, 0.01, 3600);
+    s.grasp_deadline = m.get("grasp", s.grasp_deadline, 0.01, 3600);
+    s.state_deadline = m.get("state", s.state_deadline, 0.01, 3600);
+  }
+  s.tries = static_cast<int>(top.get("tries", std::int64_t{s.tries}, 1, 100));
+  if (const auto v = top.optional("tilts")) {
+    s.tilts.clear();
+    for (const auto& item : v->as_list()) {
+      const auto m = item.as_map({"axis", "deg"});
+      Tilt t;
+      t.axis = m.required("axis").as_choice({"x", "y"}) == 0 ? 'x' : 'y';
+      t.angle = m.required("deg").as_double(-60, 60) * kDeg;
+      s.tilts.push_back(t);
+    }
+  }
+  s.max_candidates =
+      static_cast<int>(top.get("max_candidates", std::int64_t{s.max_candidates}, 1, 1000));
+  if (const auto v = top.optional("rescan")) {
+    s.rescan =
+        v->as_choice({"after_pick", "when_spent"}) == 0 ? Rescan::after_pick : Rescan::when_spent;
+  }
+  s.max_picks = static_cast<int>(top.get("max_picks", std::int64_t{s.max_picks}, 0, 1000000));
+  s.max_failed_overviews = static_cast<int>(
+      top.get("max_failed_overviews", std::int64_t{s.max_failed_overviews}, 1, 1000));
+  s.max_fruitless_overviews = static_cast<int>(
+      top.get("max_fruitless_overviews", std::int64_t{s.max_fruitless_overviews}, 1, 1000));
+  s.save_failures = top.get("save_failures", s.save_failures);
+  if (const auto v = top.optional("speeds")) {
+    const auto m = v->as_map({"travel", "pick"});
+    s.travel_speed = m.get("travel", s.travel_speed, 1e-3, 10);
+    s.pick_speed = m.get("pick", s.pick_speed, 0, 10);
+  }
+  s.autostart = top.get("autostart", s.autostart);
+  return s;
+}
+
+}  // namespace binpick::sequencer

@@ -1,0 +1,59 @@
+// The sequencer's settings file (--config): deadlines, tries, the tilted views of the paper's
+// retry (Fig. 15), the re-scan policy and the run's limits. Every key is optional.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace binpick::sequencer {
+
+// A view of the fine search turned about the camera's own X or Y axis, through the point it
+// looks at, so that the part stays in the middle of the image (paper §6).
+struct Tilt {
+  char axis = 'x';   // 'x' or 'y'
+  double angle = 0;  // [rad]
+  bool operator==(const Tilt&) const = default;
+};
+
+// When the candidates of an overview are stale. A pick disturbs the pile, so by default the
+// bin is looked at again after every pick; `when_spent` trusts the list until it is used up.
+enum class Rescan { after_pick, when_spent };
+
+struct Settings {
+  // Deadlines [s] of one try of each request kind: a robot move (RobotCommand to its result),
+  // the overview (CaptureRequest to Candidates), the pose (fine CaptureRequest to
+  // PoseEstimate), the grasp (PoseEstimate to GraspPlan), and the robot's state after the
+  // gripper closed (RobotState that says whether it holds the part).
+  double move_deadline = 30;
+  double overview_deadline = 10;
+  double pose_deadline = 10;
+  double grasp_deadline = 10;
+  double state_deadline = 2;
+  int tries = 3;  // sends of one request id, the first included, before the failure branch
+  std::vector<Tilt> tilts = {{'x', 0.2617993877991494},
+                             {'x', -0.2617993877991494},
+                             {'y', 0.2617993877991494},
+                             {'y', -0.2617993877991494}};
+  int max_candidates = 10;  // tried per overview, best score first
+  Rescan rescan = Rescan::after_pick;
+  int max_picks = 0;  // the run ends after this many placed parts; 0: until the bin is empty
+  // Overviews in a row that failed (no Candidates after every try, or a detector failure)
+  // before the run ends: a dead camera or detector ends it instead of scanning forever.
+  int max_failed_overviews = 3;
+  // Overviews in a row whose candidates all failed although the pile was touched (a missed
+  // grasp): after this many the parts left are reported as not pickable.
+  int max_fruitless_overviews = 3;
+  bool save_failures = true;  // frames and results of failed attempts under failures/
+  double travel_speed = 0.5;  // [m/s] moves to the overview and fine-search views
+  double pick_speed = 0;      // [m/s] cap of the plan's waypoints; 0: the planner's speeds
+  bool autostart = true;      // start a run at once, without `binpick cell start`
+};
+
+// Reads the settings file; an empty path gives the defaults. config::ConfigError on any
+// problem (unknown key, bad value).
+Settings load_settings(const std::string& path);
+
+// The settings file's documentation (--help).
+extern const char* const settings_usage;
+
+}  // namespace binpick::sequencer

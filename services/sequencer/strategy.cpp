@@ -1,0 +1,887 @@
+#include "strategy.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "binpick/geometry/pose.hpp"
+
+namespace binpick::sequencer {
+namespace {
+
+// Waiting this long before a resend after the gateway said it could not run the command now
+// (busy, or its controller link was down): the next try has a chance.
+constexpr double kRetryDelay = 0.5;
+
+std::string fixed(double value, int digits) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << value;
+  return s.str();
+}
+
+msg::CandidateHint hint_of(const msg::Candidate& c) {
+  return {.candidate_id = c.id,
+          .part = c.part,
+          .model_id = c.model_id,
+          .image_px = c.image_px,
+          .angle = c.angle,
+          .position = c.position};
+}
+
+bool link_problem(const std::string& reason) { return reason.rfind("controller link", 0) == 0; }
+
+}  // namespace
+
+const char* to_string(Mode mode) {
+  switch (mode) {
+    case Mode::waiting:
+      return "waiting";
+    case Mode::running:
+      return "running";
+    case Mode::paused:
+      return "paused";
+    case Mode::stopping:
+      return "stopping";
+    case Mode::finished:
+      return "finished";
+    case Mode::fault:
+      return "fault";
+  }
+  return "?";
+}
+
+Eigen::Isometry3d flange_for_camera(const Geometry& geometry, const Eigen::Isometry3d& camera) {
+  return camera * geometry.camera_in_flange.inverse();
+}
+
+Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
+                              const Tilt* tilt) {
+  // The rig's centre, with the camera axes, looks along z: it sits fine_distance back from
+  // the target along that axis.
+  Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
+  centre.linear() = geometry.overview_camera.linear();
+  centre.translation() = target - centre.linear().col(2) * geometry.fine_distance;
+  if (tilt) {
+    const Eigen::Vector3d axis =
+        tilt->axis == 'x' ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    const Eigen::Translation3d to_target(0, 0, geometry.fine_distance);
+    centre = centre * to_target * Eigen::AngleAxisd(tilt->angle, axis) * to_target.inverse();
+  }
+  return centre * Eigen::Translation3d(-geometry.rig_centre_in_camera);
+}
+
+std::vector<Segment> segments_of(const std::vector<msg::Waypoint>& waypoints) {
+  std::vector<Segment> out;
+  std::vector<msg::Waypoint> vias;
+  auto phase_of = [](msg::WaypointKind k) -> const char* {
+    switch (k) {
+      case msg::WaypointKind::pre_grasp:
+        return "approach";
+      case msg::WaypointKind::grasp:
+        return "grasp";
+      case msg::WaypointKind::lift:
+        return "lift";
+      case msg::WaypointKind::place:
+        return "place";
+      case msg::WaypointKind::via:
+        break;
+    }
+    return nullptr;
+  };
+  for (const auto& w : waypoints) {
+    const char* phase = phase_of(w.kind);
+    if (!phase) {
+      vias.push_back(w);
+      continue;
+    }
+    if (out.empty() || out.back().phase != phase) out.push_back({phase, {}});
+    auto& s = out.back().waypoints;
+    s.insert(s.end(), vias.begin(), vias.end());
+    vias.clear();
+    s.push_back(w);
+  }
+  if (!out.empty()) {
+    auto& s = out.back().waypoints;
+    s.insert(s.end(), vias.begin(), vias.end());
+  }
+  return out;
+}
+
+std::string reason_name(const std::string& reason) {
+  const auto end = reason.find_first_of(": ");
+  return reason.substr(0, end);
+}
+
+Strategy::Strategy(Settings settings, Geometry geometry, const JournalContents& journal,
+                   std::uint64_t request_floor)
+    : settings_(std::move(settings)),
+      geometry_(geometry),
+      last_pick_id_(journal.last_pick_id),
+      last_request_id_(std::max(journal.last_request_id, request_floor)),
+      open_(journal.open) {}
+
+std::string Strategy::status() const { return std::string(to_string(mode_)) + ": " + activity_; }
+
+double Strategy::deadline_of(Phase phase) const {
+  switch (phase) {
+    case Phase::overview:
+      return settings_.overview_deadline;
+    case Phase::fine_pose:
+      return settings_.pose_deadline;
+    case Phase::fine_plan:
+      return settings_.grasp_deadline;
+    case Phase::await_robot:
+    case Phase::check_hold:
+      return settings_.state_deadline;
+    default:
+      return settings_.move_deadline;
+  }
+}
+
+void Strategy::event(Output& out, std::string name, std::string detail, std::uint64_t request) {
+  out.events.push_back(
+      {std::move(name), std::move(detail), pick_ ? pick_->entry.pick_id : 0, request});
+}
+
+void Strategy::journal(Output& out, const std::string& state, std::uint64_t request_id) {
+  auto& e = pick_->entry;
+  e.state = state;
+  e.request_id = request_id;
+  out.journal.push_back(e);
+}
+
+bool Strategy::finishing_a_pick() const {
+  // From the grasp on the robot is in the bin: a stop lets it lift, place or back out first.
+  return pick_ && pick_->in_bin;
+}
+
+void Strategy::issue(Output& out, Pending pending, Now now) {
+  if (mode_ == Mode::stopping && !finishing_a_pick()) {
+    if (pick_) close_pick(out, msg::Status::failed, "stopped: by the operator", now);
+    end_run(out, "stopped", "stopped by the operator");
+    return;
+  }
+  pending_ = std::move(pending);
+  if (mode_ == Mode::paused) {
+    held_activity_ = activity_;
+    set_status("holding before the next step (" + activity_ + ")");
+    return;
+  }
+  send(out, *pending_, now);
+}
+
+void Strategy::send(Output& out, Pending& p, Now now) {
+  if (!p.sent) p.first_sent = now.t;
+  p.sent = true;
+  ++p.sends;
+  // A wait for the robot's state sends nothing to resend: it gets all tries' time at once.
+  const bool request = p.command || p.capture;
+  p.deadline = now.t + deadline_of(p.phase) * (request ? 1 : settings_.tries);
+  if (pick_ && p.phase == Phase::segment && pick_->entry.state == "grasp") pick_->in_bin = true;
+  if (p.command) out.commands.push_back(*p.command);
+  if (p.capture) out.captures.push_back(*p.capture);
+}
+
+Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now now) {
+  Output out;
+  std::string answer;
+  switch (command) {
+    case msg::CellCommand::start:
+      if (mode_ == Mode::waiting || mode_ == Mode::finished) {
+        start_run(out, now);
+        answer = "started";
+      } else if (mode_ == Mode::fault) {
+        answer = "refused: a fault stopped the cell (" + end_reason_ + "); ack it first";
+      } else {
+        answer = std::string("ignored: already ") + to_string(mode_);
+      }
+      break;
+    case msg::CellCommand::pause:
+      if (mode_ == Mode::running) {
+        mode_ = Mode::paused;
+        answer = "paused";
+        event(out, "paused", "the current motion finishes, then the cell holds");
+      } else {
+        answer = std::string("ignored: ") + to_string(mode_);
+      }
+      break;
+    case msg::CellCommand::resume:
+      if (mode_ == Mode::paused) {
+        mode_ = Mode::running;
+        answer = "resumed";
+        event(out, "resumed", "");
+        if (pending_ && !pending_->sent) {
+          set_status(held_activity_);
+          send(out, *pending_, now);
+        }
+      } else {
+        answer = std::string("ignored: ") + to_string(mode_);
+      }
+      break;
+    case msg::CellCommand::stop:
+      if (mode_ == Mode::running || mode_ == Mode::paused) {
+        mode_ = Mode::stopping;
+        answer = "stopping";
+        event(out, "stopping", "the current motion finishes; a part held is placed first");
+        if (finishing_a_pick()) {
+          // The robot is in the bin: the pick goes on to its place (or backs out).
+          if (pending_ && !pending_->sent) {
+            set_status(held_activity_);
+            send(out, *pending_, now);
+          }
+        } else if (!(pending_ && pending_->sent && pending_->command)) {
+          // Nothing moves (a vision request, or a step held by the pause): end at once. A
+          // motion in flight ends first; the next step then ends the run (issue()).
+          pending_.reset();
+          if (pick_) close_pick(out, msg::Status::failed, "stopped: by the operator", now);
+          end_run(out, "stopped", "stopped by the operator");
+        }
+      } else {
+        answer = std::string("ignored: ") + to_string(mode_);
+      }
+      break;
+    case msg::CellCommand::ack:
+      if (mode_ != Mode::fault) {
+        answer = "ignored: no fault to acknowledge";
+      } else if (robot_ && robot_->connected && robot_->fault) {
+        answer = "refused: the robot still reports " + robot_->fault_reason;
+      } else {
+        mode_ = Mode::waiting;
+        answer = "acknowledged";
+        set_status("fault acknowledged (" + end_reason_ + "); waiting for start");
+        event(out, "acknowledged", end_reason_);
+      }
+      break;
+  }
+  out.events.push_back({"control", answer, 0, request_id});
+  return out;
+}
+
+void Strategy::start_run(Output& out, Now now) {
+  mode_ = Mode::running;
+  end_reason_.clear();
+  picked_ = 0;
+  failed_overviews_ = 0;
+  fruitless_overviews_ = 0;
+  event(out, "run_started", "");
+  // The robot's state first: a part in the gripper, or a pick the journal left open, decide
+  // what comes before the next overview.
+  set_status("waiting for the robot's state");
+  issue(out, {.phase = Phase::await_robot}, now);
+  if (pending_ && pending_->phase == Phase::await_robot && robot_ && robot_->connected &&
+      mode_ == Mode::running) {
+    robot_known(out, now);
+  }
+}
+
+void Strategy::robot_known(Output& out, Now now) {
+  pending_.reset();
+  if (robot_->fault) {
+    enter_fault(out, "the robot reports " + robot_->fault_reason, now);
+    return;
+  }
+  if (open_) {
+    const auto open = *open_;
+    open_.reset();
+    recover(out, open, now);
+    return;
+  }
+  if (robot_->holding_part) {
+    enter_fault(out, "the robot holds a part that no open pick explains: remove it, then ack", now);
+    return;
+  }
+  begin_overview(out, now);
+}
+
+void Strategy::recover(Output& out, const PickEntry& open, Now now) {
+  pick_ = Pick{.entry = open};
+  pick_->candidate.part = open.record.part;
+  // The pile may have changed while the sequencer was away: candidates come from a new look.
+  touched_ = true;
+  const auto& s = open.state;
+  event(out, "recover", "pick " + std::to_string(open.pick_id) + " was at " + s);
+  const bool in_motion =
+      (s == "approach" || s == "grasp" || s == "lift" || s == "place" || s == "retreat") &&
+      open.segment < open.segments.size();
+  if (in_motion) {
+    // Resent with its own request id: the gateway answers a command it already ran with its
+    // first result (DESIGN §6), so the robot never moves twice, never grasps twice.
+    pick_->held = s == "lift" || s == "place";
+    pick_->missed = s == "retreat";
+    pick_->in_bin = s != "approach";
+    msg::RobotCommand c;
+    c.header.request_id = open.request_id;
+    c.kind = msg::RobotCommandKind::move;
+    c.waypoints = open.segments[open.segment].waypoints;
+    set_status("pick " + std::to_string(open.pick_id) + ": resending its " + s);
+    issue(out, {.phase = Phase::segment, .id = open.request_id, .command = c}, now);
+    return;
+  }
+  if (s == "grasped") {
+    // The gripper closed in the bin: go on with the part, or back out along the lift.
+    pick_->in_bin = true;
+    hold_checked(out, robot_->holding_part, now);
+    return;
+  }
+  if (robot_->holding_part) {
+    enter_fault(out,
+                "the robot holds a part, but pick " + std::to_string(open.pick_id) + " was at " +
+                    s + ": remove it, then ack",
+                now);
+    return;
+  }
+  close_pick(out, msg::Status::failed,
+             "interrupted: the sequencer restarted at " + s + ", before the robot held the part",
+             now);
+  begin_overview(out, now);
+}
+
+void Strategy::begin_overview(Output& out, Now now) {
+  pick_.reset();
+  candidates_.clear();
+  next_candidate_ = 0;
+  refusals_.clear();
+  touched_ = false;
+  picked_since_overview_ = false;
+  msg::RobotCommand c;
+  c.header.request_id = next_request_id();
+  c.kind = msg::RobotCommandKind::move;
+  msg::Waypoint w;
+  w.flange_pose = geometry::to_msg(flange_for_camera(geometry_, geometry_.overview_camera));
+  w.speed = settings_.travel_speed;
+  c.waypoints.push_back(w);
+  set_status("overview: moving to the overview pose");
+  event(out, "overview", "", c.header.request_id);
+  issue(out, {.phase = Phase::to_overview, .id = c.header.request_id, .command = c}, now);
+}
+
+void Strategy::overview_failed(Output& out, const std::string& why, Now now) {
+  ++failed_overviews_;
+  event(out, "overview_failed", why, overview_id_);
+  if (failed_overviews_ >= settings_.max_failed_overviews) {
+    end_run(out, "error",
+            "overview failed " + std::to_string(failed_overviews_) + " times in a row: " + why);
+    return;
+  }
+  begin_overview(out, now);
+}
+
+Output Strategy::robot_state(const msg::RobotState& state, Now now) {
+  Output out;
+  robot_ = state;
+  const bool active = mode_ == Mode::running || mode_ == Mode::paused || mode_ == Mode::stopping;
+  if (active && state.connected && state.fault) {
+    enter_fault(out, state.fault_reason, now);
+    return out;
+  }
+  if (!pending_ || !pending_->sent) return out;
+  if (pending_->phase == Phase::await_robot && state.connected) {
+    robot_known(out, now);
+  } else if (pending_->phase == Phase::check_hold && state.connected && !state.moving &&
+             state.last_command_id == pending_->id) {
+    // last_command_id: this state was taken after the grasp's result, so it knows the gripper.
+    pending_.reset();
+    hold_checked(out, state.holding_part, now);
+  }
+  return out;
+}
+
+void Strategy::enter_fault(Output& out, const std::string& reason, Now now) {
+  pending_.reset();
+  mode_ = Mode::fault;
+  end_reason_ = reason;
+  // The operator clears the cell; the pick is over. Nothing moves until ack and start.
+  if (pick_) close_pick(out, msg::Status::failed, "fault: " + reason, now);
+  set_status(reason + " (nothing moves until ack)");
+  event(out, "fault", reason);
+}
+
+Output Strategy::command_result(const msg::RobotCommandResult& result, Now now) {
+  Output out;
+  if (!pending_ || !pending_->sent || !pending_->command ||
+      result.header.request_id != pending_->id) {
+    return out;  // a late reply to a request already answered or given up
+  }
+  auto& p = *pending_;
+  if (result.status == msg::Status::busy ||
+      (result.status == msg::Status::failed && link_problem(result.reason))) {
+    // It did not run (or the gateway cannot say): the same id again, which the gateway's
+    // journal turns into "what became of it" rather than a second motion.
+    if (p.sends >= settings_.tries) {
+      event(out, "robot_failed", result.reason, p.id);
+      if (pick_) open_ = pick_->entry;  // continued by the next run, after the robot's state
+      pick_.reset();
+      pending_.reset();
+      end_run(out, "error", "robot gateway: " + result.reason);
+      return out;
+    }
+    p.deadline = now.t + kRetryDelay;
+    event(out, "retry", result.reason, p.id);
+    return out;
+  }
+  if (result.status == msg::Status::failed) {
+    enter_fault(out, result.reason, now);
+    return out;
+  }
+  const auto phase = p.phase;
+  if (result.status == msg::Status::rejected) {
+    pending_.reset();
+    const auto why = "robot_refused: " + result.reason;
+    if (phase == Phase::to_overview) {
+      end_run(out, "error", "the robot refused the overview pose: " + result.reason);
+    } else if (phase == Phase::to_fine) {
+      view_failed(out, why, now);
+    } else if (phase == Phase::segment && pick_ && pick_->entry.state == "approach") {
+      save_failure(out, why);
+      close_pick(out, msg::Status::rejected, why, now);
+      next_candidate(out, now);
+    } else {
+      enter_fault(out, "the robot refused a move of the pick in the bin: " + result.reason, now);
+    }
+    return out;
+  }
+  pending_.reset();
+  switch (phase) {
+    case Phase::to_overview: {
+      msg::CaptureRequest r;
+      r.header.request_id = overview_id_ = next_request_id();
+      r.purpose = msg::CapturePurpose::overview;
+      set_status("overview: capturing");
+      event(out, "capture", "overview", r.header.request_id);
+      issue(out, {.phase = Phase::overview, .id = r.header.request_id, .capture = r}, now);
+      break;
+    }
+    case Phase::to_fine: {
+      msg::CaptureRequest r;
+      r.header.request_id = pick_->capture_id = next_request_id();
+      r.purpose = msg::CapturePurpose::fine;
+      r.hint = hint_of(pick_->candidate);
+      pick_->pose.reset();
+      pick_->early_plan.reset();
+      set_status("pick " + std::to_string(pick_->entry.pick_id) + ": capturing view " +
+                 std::to_string(pick_->entry.attempt));
+      event(out, "capture", "fine, view " + std::to_string(pick_->entry.attempt),
+            r.header.request_id);
+      issue(out, {.phase = Phase::fine_pose, .id = r.header.request_id, .capture = r}, now);
+      break;
+    }
+    case Phase::segment:
+      segment_done(out, now);
+      break;
+    default:
+      break;
+  }
+  return out;
+}
+
+Output Strategy::frame_seen(std::uint64_t request_id, msg::Status status, std::int64_t stamp_ns,
+                            Now) {
+  Output out;
+  // Kept whenever it comes: the frame may arrive after the result it led to.
+  frame_stamps_[request_id] = stamp_ns;
+  while (frame_stamps_.size() > 16) frame_stamps_.erase(frame_stamps_.begin());
+  if (!pending_ || pending_->id != request_id || status != msg::Status::ok) return out;
+  if (pending_->phase == Phase::overview) event(out, "detect", "", request_id);
+  if (pending_->phase == Phase::fine_pose) event(out, "pose", "", request_id);
+  return out;
+}
+
+double Strategy::frame_compute_ms(std::uint64_t frame_id, std::int64_t result_ns,
+                                  double fallback_ms) const {
+  const auto it = frame_stamps_.find(frame_id);
+  return compute_ms(it == frame_stamps_.end() ? 0 : it->second, result_ns, fallback_ms);
+}
+
+double Strategy::compute_ms(std::int64_t input_ns, std::int64_t result_ns, double fallback_ms) {
+  // The stamps of two services' samples: their clocks are the host's (or synchronised).
+  if (input_ns <= 0 || result_ns < input_ns) return fallback_ms;
+  return static_cast<double>(result_ns - input_ns) * 1e-6;
+}
+
+Output Strategy::candidates(const msg::Candidates& c, Now now) {
+  Output out;
+  if (!pending_ || !pending_->sent || pending_->phase != Phase::overview ||
+      c.header.request_id != pending_->id) {
+    return out;
+  }
+  detect_ms_ = (now.t - pending_->first_sent) * 1e3;
+  candidates_ns_ = c.header.stamp_ns;
+  pending_.reset();
+  if (c.status != msg::Status::ok) {
+    overview_failed(out, "detector: " + c.reason, now);
+    return out;
+  }
+  failed_overviews_ = 0;
+  if (c.items.empty()) {
+    event(out, "candidates", "none", overview_id_);
+    end_run(out, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
+    return out;
+  }
+  candidates_ = c.items;
+  std::stable_sort(candidates_.begin(), candidates_.end(),
+                   [](const auto& a, const auto& b) { return a.score > b.score; });
+  if (candidates_.size() > static_cast<std::size_t>(settings_.max_candidates)) {
+    candidates_.resize(static_cast<std::size_t>(settings_.max_candidates));
+  }
+  event(out, "candidates",
+        std::to_string(c.items.size()) + " found, best score " +
+            fixed(candidates_.front().score, 3) + ", detect " + fixed(detect_ms_, 0) + " ms",
+        overview_id_);
+  next_candidate(out, now);
+  return out;
+}
+
+void Strategy::next_candidate(Output& out, Now now) {
+  pick_.reset();
+  if (next_candidate_ >= candidates_.size()) {
+    if (!picked_since_overview_) ++fruitless_overviews_;
+    // Nothing was touched since the overview: another look would see the same parts.
+    if (!touched_ || fruitless_overviews_ >= settings_.max_fruitless_overviews) {
+      end_run(out, "none_pickable", "parts left, none pickable: " + refusal_summary());
+      return;
+    }
+    begin_overview(out, now);
+    return;
+  }
+  const auto& c = candidates_[next_candidate_++];
+  Pick p;
+  p.candidate = c;
+  p.entry.pick_id = ++last_pick_id_;
+  p.entry.attempt = 1;
+  p.entry.record.pick_id = p.entry.pick_id;
+  p.entry.record.part = c.part;
+  p.entry.record.started_ns = now.wall_ns;
+  p.entry.record.candidate_id = c.id;
+  p.entry.record.candidate_score = c.score;
+  pick_ = std::move(p);
+  journal(out, "started", 0);
+  event(out, "pick_started",
+        "candidate " + std::to_string(c.id) + " (" + c.part + ") score " + fixed(c.score, 3));
+  fine_view(out, now);
+}
+
+void Strategy::fine_view(Output& out, Now now) {
+  auto& p = *pick_;
+  const auto attempt = p.entry.attempt;
+  const Tilt* tilt = attempt >= 2 ? &settings_.tilts[attempt - 2] : nullptr;
+  const auto& pos = p.candidate.position;
+  const auto camera = fine_camera(geometry_, Eigen::Vector3d(pos.x, pos.y, pos.z), tilt);
+  msg::RobotCommand c;
+  c.header.request_id = next_request_id();
+  c.kind = msg::RobotCommandKind::move;
+  msg::Waypoint w;
+  w.flange_pose = geometry::to_msg(flange_for_camera(geometry_, camera));
+  w.speed = settings_.travel_speed;
+  c.waypoints.push_back(w);
+  p.entry.record.attempts = attempt;
+  journal(out, "fine_search", c.header.request_id);
+  const std::string view = tilt ? std::string("tilted ") +
+                                      fixed(tilt->angle * 180 / 3.14159265358979323846, 1) +
+                                      " deg about " + tilt->axis
+                                : "straight down";
+  set_status("pick " + std::to_string(p.entry.pick_id) + ": fine search, view " +
+             std::to_string(attempt) + " (" + view + ")");
+  event(out, attempt == 1 ? "fine_search" : "tilt",
+        "candidate " + std::to_string(p.candidate.id) + ", view " + std::to_string(attempt) + " " +
+            view,
+        c.header.request_id);
+  issue(out, {.phase = Phase::to_fine, .id = c.header.request_id, .command = c}, now);
+}
+
+void Strategy::view_failed(Output& out, const std::string& why, Now now) {
+  auto& p = *pick_;
+  save_failure(out, why);
+  if (p.entry.attempt <= settings_.tilts.size()) {
+    ++p.entry.attempt;
+    fine_view(out, now);
+    return;
+  }
+  close_pick(out, msg::Status::failed, why, now);
+  next_candidate(out, now);
+}
+
+Output Strategy::pose(const msg::PoseEstimate& estimate, Now now) {
+  Output out;
+  if (!pending_ || !pending_->sent || pending_->phase != Phase::fine_pose ||
+      estimate.header.request_id != pending_->id || !pick_) {
+    return out;
+  }
+  auto& p = *pick_;
+  p.pose = estimate;
+  p.pose_ms = (now.t - pending_->first_sent) * 1e3;
+  p.pose_arrived = now.t;
+  p.pose_ns = estimate.header.stamp_ns;
+  if (estimate.status != msg::Status::ok) {
+    pending_.reset();
+    view_failed(out, "pose_failed: " + estimate.reason, now);
+    return out;
+  }
+  p.entry.record.pick_pose = estimate.pose;
+  p.entry.record.offset = estimate.offset;
+  if (!estimate.part.empty()) p.entry.record.part = estimate.part;
+  // The capture is not resent for the plan: the same request id stays, with the planner's
+  // deadline, and a resend of the capture gets the cached frame, pose and plan again.
+  pending_->phase = Phase::fine_plan;
+  pending_->sends = 1;
+  pending_->first_sent = now.t;
+  pending_->deadline = now.t + settings_.grasp_deadline;
+  set_status("pick " + std::to_string(p.entry.pick_id) + ": planning the grasp");
+  event(out, "plan", "pose " + fixed(p.pose_ms, 0) + " ms", estimate.header.request_id);
+  if (p.early_plan) {
+    const auto plan = *p.early_plan;
+    p.early_plan.reset();
+    pending_.reset();
+    planned(out, plan, now);
+  }
+  return out;
+}
+
+Output Strategy::plan(const msg::GraspPlan& plan, Now now) {
+  Output out;
+  if (!pending_ || !pending_->sent || plan.header.request_id != pending_->id || !pick_) return out;
+  if (pending_->phase == Phase::fine_pose) {
+    pick_->early_plan = plan;
+    return out;
+  }
+  if (pending_->phase != Phase::fine_plan) return out;
+  pending_.reset();
+  planned(out, plan, now);
+  return out;
+}
+
+void Strategy::planned(Output& out, const msg::GraspPlan& plan, Now now) {
+  auto& p = *pick_;
+  p.plan = plan;
+  p.grasp_ms = (now.t - p.pose_arrived) * 1e3;
+  p.plan_ns = plan.header.stamp_ns;
+  if (plan.status != msg::Status::ok) {
+    save_failure(out, plan.reason);
+    close_pick(out, msg::Status::rejected, plan.reason, now);
+    next_candidate(out, now);
+    return;
+  }
+  auto segments = segments_of(plan.waypoints);
+  if (segments.empty() || std::none_of(segments.begin(), segments.end(),
+                                       [](const auto& s) { return s.phase == "grasp"; })) {
+    const std::string why = "bad_plan: no grasp waypoint in the plan";
+    save_failure(out, why);
+    close_pick(out, msg::Status::failed, why, now);
+    next_candidate(out, now);
+    return;
+  }
+  if (settings_.pick_speed > 0) {
+    for (auto& s : segments) {
+      for (auto& w : s.waypoints) {
+        w.speed = w.speed > 0 ? std::min(w.speed, settings_.pick_speed) : settings_.pick_speed;
+      }
+    }
+  }
+  p.entry.segments = std::move(segments);
+  p.entry.record.grasp_id = plan.grasp_id;
+  // An accepted plan's reason names the taught grasp first ("hub_outside rotation 2/5").
+  p.entry.record.grasp = reason_name(plan.reason);
+  event(out, "planned",
+        "grasp " + std::to_string(plan.grasp_id) + (plan.vertical_approach ? " (vertical)" : "") +
+            ", " + std::to_string(p.entry.segments.size()) + " segments; grasp " +
+            fixed(p.grasp_ms, 0) + " ms",
+        plan.header.request_id);
+  send_segment(out, 0, p.entry.segments[0].phase, now);
+}
+
+void Strategy::send_segment(Output& out, std::size_t index, const std::string& state, Now now) {
+  auto& p = *pick_;
+  msg::RobotCommand c;
+  c.header.request_id = next_request_id();
+  c.kind = msg::RobotCommandKind::move;
+  c.waypoints = p.entry.segments[index].waypoints;
+  p.entry.segment = index;
+  if (state != "retreat") touched_ = touched_ || state == "grasp";
+  journal(out, state, c.header.request_id);
+  set_status("pick " + std::to_string(p.entry.pick_id) + ": " + state);
+  event(out, state, "", c.header.request_id);
+  issue(out, {.phase = Phase::segment, .id = c.header.request_id, .command = c}, now);
+}
+
+void Strategy::segment_done(Output& out, Now now) {
+  auto& p = *pick_;
+  const auto& s = p.entry.state;
+  if (s == "retreat") {
+    close_pick(out, msg::Status::failed, "missed: the gripper closed on nothing", now);
+    next_candidate(out, now);
+    return;
+  }
+  if (s == "grasp") {
+    set_status("pick " + std::to_string(p.entry.pick_id) + ": checking the grip");
+    issue(out, {.phase = Phase::check_hold, .id = p.entry.request_id}, now);
+    // The state that answers may already be here.
+    if (pending_ && pending_->phase == Phase::check_hold && robot_ && robot_->connected &&
+        !robot_->moving && robot_->last_command_id == pending_->id) {
+      pending_.reset();
+      hold_checked(out, robot_->holding_part, now);
+    }
+    return;
+  }
+  if (p.entry.segment + 1 < p.entry.segments.size()) {
+    const auto next = p.entry.segment + 1;
+    send_segment(out, next, p.entry.segments[next].phase, now);
+    return;
+  }
+  // The last segment (the place) is done. The compute of the stages from the samples' stamps:
+  // every frame has come by now.
+  auto& record = p.entry.record;
+  record.detect_ms = frame_compute_ms(overview_id_, candidates_ns_, detect_ms_);
+  record.pose_ms = frame_compute_ms(p.capture_id, p.pose_ns, p.pose_ms);
+  record.grasp_ms = compute_ms(p.pose_ns, p.plan_ns, p.grasp_ms);
+  ++picked_;
+  picked_since_overview_ = true;
+  fruitless_overviews_ = 0;
+  std::ostringstream report;
+  const auto& r = p.entry.record;
+  // Stage times from each request to its reply; the record has the compute alone.
+  report << "candidate " << p.candidate.id << " score " << fixed(p.candidate.score, 3)
+         << "; detect " << fixed(detect_ms_, 0) << " ms, pose " << fixed(p.pose_ms, 0)
+         << " ms, grasp " << fixed(p.grasp_ms, 0) << " ms (compute " << fixed(r.detect_ms, 0)
+         << " + " << fixed(r.pose_ms, 0) << " + " << fixed(r.grasp_ms, 0) << " ms); grasp "
+         << r.grasp_id << (r.grasp.empty() ? "" : " " + r.grasp)
+         << (p.plan && p.plan->vertical_approach ? " (vertical approach)" : "") << "; "
+         << p.entry.record.attempts << (p.entry.record.attempts == 1 ? " view" : " views");
+  event(out, "placed", report.str());
+  close_pick(out, msg::Status::ok, "", now);
+  if (settings_.max_picks > 0 && picked_ >= settings_.max_picks) {
+    end_run(out, "max_picks", "max picks reached (" + std::to_string(picked_) + " picked)");
+    return;
+  }
+  if (settings_.rescan == Rescan::after_pick) {
+    begin_overview(out, now);
+  } else {
+    next_candidate(out, now);
+  }
+}
+
+void Strategy::hold_checked(Output& out, bool holding, Now now) {
+  auto& p = *pick_;
+  if (holding) {
+    p.held = true;
+    journal(out, "grasped", p.entry.request_id);
+    event(out, "grasped", "");
+    const auto next = p.entry.segment + 1;
+    if (next < p.entry.segments.size()) {
+      send_segment(out, next, p.entry.segments[next].phase, now);
+    } else {
+      enter_fault(out, "the plan has nothing after the grasp: the part is held in the bin", now);
+    }
+    return;
+  }
+  p.missed = true;
+  const std::string why = "missed: the gripper closed on nothing";
+  save_failure(out, why);
+  event(out, "missed", "");
+  // Back out along the planned lift (collision-checked) before the next view.
+  const auto lift = p.entry.segment + 1;
+  if (lift < p.entry.segments.size() && p.entry.segments[lift].phase == "lift") {
+    send_segment(out, lift, "retreat", now);
+    return;
+  }
+  close_pick(out, msg::Status::failed, why, now);
+  next_candidate(out, now);
+}
+
+void Strategy::close_pick(Output& out, msg::Status status, const std::string& reason, Now now) {
+  auto& p = *pick_;
+  p.entry.record.status = status;
+  p.entry.record.reason = reason;
+  p.entry.record.finished_ns = now.wall_ns;
+  journal(out, "closed", 0);
+  out.records.push_back(p.entry.record);
+  if (status != msg::Status::ok) ++refusals_[reason_name(reason)];
+  event(out, status == msg::Status::ok ? "pick_done" : "pick_failed",
+        reason.empty() ? "placed" : reason);
+  pick_.reset();
+}
+
+void Strategy::save_failure(Output& out, const std::string& reason) {
+  if (!settings_.save_failures) return;
+  const auto& p = *pick_;
+  out.failures.push_back({.pick_id = p.entry.pick_id,
+                          .attempt = p.entry.attempt,
+                          .overview_request_id = overview_id_,
+                          .capture_request_id = p.capture_id,
+                          .reason = reason,
+                          .candidate = p.candidate,
+                          .candidates = candidates_,
+                          .pose = p.pose,
+                          .plan = p.plan});
+}
+
+std::string Strategy::refusal_summary() const {
+  // The planner's refusals (and other reasons) first, the pose failures apart.
+  std::string s;
+  for (const auto& [name, count] : refusals_) {
+    if (name != "pose_failed") s += (s.empty() ? "" : ", ") + name + " " + std::to_string(count);
+  }
+  if (const auto it = refusals_.find("pose_failed"); it != refusals_.end()) {
+    s += (s.empty() ? "" : "; ") + std::string("pose_failed ") + std::to_string(it->second);
+  }
+  return s.empty() ? "no candidate tried" : s;
+}
+
+void Strategy::end_run(Output& out, const std::string& kind, const std::string& reason) {
+  pending_.reset();
+  mode_ = Mode::finished;
+  end_reason_ = reason;
+  set_status(reason);
+  event(out, kind, reason);
+}
+
+Output Strategy::tick(Now now) {
+  Output out;
+  if (pending_ && pending_->sent && now.t >= pending_->deadline) timed_out(out, now);
+  return out;
+}
+
+void Strategy::timed_out(Output& out, Now now) {
+  auto& p = *pending_;
+  if (p.sends < settings_.tries && (p.command || p.capture)) {
+    event(out, "resend",
+          "try " + std::to_string(p.sends + 1) + " of " + std::to_string(settings_.tries), p.id);
+    send(out, p, now);
+    return;
+  }
+  const auto phase = p.phase;
+  const auto id = p.id;
+  const auto tries = " after " + std::to_string(p.sends) + " tries";
+  pending_.reset();
+  switch (phase) {
+    case Phase::await_robot:
+      end_run(out, "error", "no RobotState from the robot gateway");
+      break;
+    case Phase::check_hold:
+      enter_fault(out, "no RobotState after the grasp: whether the part is held is unknown", now);
+      break;
+    case Phase::overview:
+      overview_failed(out, "no Candidates for request " + std::to_string(id) + tries, now);
+      break;
+    case Phase::fine_pose:
+      view_failed(out, "pose_failed: no PoseEstimate for request " + std::to_string(id) + tries,
+                  now);
+      break;
+    case Phase::fine_plan: {
+      const std::string why = "no_plan: no GraspPlan for request " + std::to_string(id) + tries;
+      save_failure(out, why);
+      close_pick(out, msg::Status::failed, why, now);
+      next_candidate(out, now);
+      break;
+    }
+    default:
+      // A robot command without an answer: where the robot is, is unknown. The pick stays
+      // open for the next run, which asks the robot's state and resends the same id.
+      if (pick_) open_ = pick_->entry;
+      pick_.reset();
+      end_run(out, "error", "robot gateway: no result for request " + std::to_string(id) + tries);
+      break;
+  }
+}
+
+}  // namespace binpick::sequencer

@@ -1,0 +1,665 @@
+// The strategy without I/O, against a scripted cell (fake_cell.hpp): bins emptied, the
+// paper's tilted retries, refusals, dead peers, a collision, pause/resume/stop, the journal.
+#include "strategy.hpp"
+
+#include <gtest/gtest.h>
+
+#include <deque>
+#include <fstream>
+
+#include "binpick/config/config.hpp"
+#include "binpick/geometry/pose.hpp"
+#include "binpick/testing/temp_dir.hpp"
+#include "fake_cell.hpp"
+#include "journal.hpp"
+#include "settings.hpp"
+
+using namespace binpick;
+using namespace binpick::sequencer;
+using sequencer::testing::FakeCell;
+using sequencer::testing::FakePart;
+using sequencer::testing::Replies;
+
+namespace {
+
+Geometry test_geometry() {
+  Geometry g;
+  g.overview_camera.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // looking down
+  g.overview_camera.translation() = Eigen::Vector3d(0, 0, 1.4);
+  g.camera_in_flange.translation() = Eigen::Vector3d(0, 0.08, 0.05);
+  g.fine_distance = 0.5;
+  return g;
+}
+
+bool has_kind(const msg::RobotCommand& c, msg::WaypointKind kind) {
+  return std::any_of(c.waypoints.begin(), c.waypoints.end(),
+                     [&](const msg::Waypoint& w) { return w.kind == kind; });
+}
+
+// Drives a Strategy with a FakeCell: every request is answered (or not, by a dead peer) and
+// the clock advances only while nothing is left to answer.
+class Harness {
+ public:
+  explicit Harness(Settings settings = {}, const JournalContents& journal = {},
+                   PickJournal* file = nullptr)
+      : strategy(std::move(settings), test_geometry(), journal, 1000), file_(file) {}
+
+  Now now() const { return {t, 1'800'000'000'000'000'000 + static_cast<std::int64_t>(t * 1e9)}; }
+
+  void take(Output o) {
+    // In the node's order: the journal before anything goes out.
+    for (const auto& e : o.journal) {
+      order.push_back("J" + std::to_string(e.request_id));
+      if (file_) file_->append(e);
+    }
+    journaled.insert(journaled.end(), o.journal.begin(), o.journal.end());
+    records.insert(records.end(), o.records.begin(), o.records.end());
+    failures.insert(failures.end(), o.failures.begin(), o.failures.end());
+    events.insert(events.end(), o.events.begin(), o.events.end());
+    for (const auto& c : o.commands) {
+      order.push_back("C" + std::to_string(c.header.request_id));
+      commands.push_back(c);
+      sent_commands.push_back(c);
+    }
+    for (const auto& c : o.captures) captures.push_back(c);
+  }
+  void feed(const Replies& r) {
+    for (const auto& x : r.results) take(strategy.command_result(x, now()));
+    for (const auto& x : r.states) take(strategy.robot_state(x, now()));
+    for (const auto& x : r.candidates) take(strategy.candidates(x, now()));
+    for (const auto& x : r.poses) take(strategy.pose(x, now()));
+    for (const auto& x : r.plans) take(strategy.plan(x, now()));
+  }
+  void start(FakeCell& cell) {
+    take(strategy.robot_state(cell.state(), now()));
+    take(strategy.control(msg::CellCommand::start, 1, now()));
+  }
+  // Answers the oldest request; false when none waits.
+  bool step(FakeCell& cell) {
+    if (!commands.empty()) {
+      const auto c = commands.front();
+      commands.pop_front();
+      feed(cell.answer(c));
+      return true;
+    }
+    if (!captures.empty()) {
+      const auto c = captures.front();
+      captures.pop_front();
+      feed(cell.answer(c));
+      return true;
+    }
+    return false;
+  }
+  // Steps until the next request to answer is a motion with a `kind` waypoint.
+  void step_until(FakeCell& cell, msg::WaypointKind kind) {
+    while (!(commands.size() == 1 && has_kind(commands.front(), kind))) {
+      ASSERT_TRUE(step(cell)) << "no such motion";
+    }
+  }
+  // Answers until the run is over (or `seconds` of clock passed).
+  void run(FakeCell& cell, double seconds = 600, bool until_over = true) {
+    const double end = t + seconds;
+    while (t < end) {
+      if (until_over && over()) return;
+      if (!step(cell)) {
+        t += 0.1;
+        take(strategy.tick(now()));
+      }
+    }
+  }
+  bool over() const {
+    return strategy.mode() == Mode::finished || strategy.mode() == Mode::fault ||
+           strategy.mode() == Mode::waiting;
+  }
+  bool saw(const std::string& event) const {
+    return std::any_of(events.begin(), events.end(),
+                       [&](const Event& e) { return e.event == event; });
+  }
+  std::string control_answer() const {
+    for (auto it = events.rbegin(); it != events.rend(); ++it) {
+      if (it->event == "control") return it->detail;
+    }
+    return "";
+  }
+
+  Strategy strategy;
+  double t = 0;
+  std::vector<PickEntry> journaled;
+  std::vector<msg::PickRecord> records;
+  std::vector<FailedAttempt> failures;
+  std::vector<Event> events;
+  std::deque<msg::RobotCommand> commands;  // not answered yet
+  std::deque<msg::CaptureRequest> captures;
+  std::vector<msg::RobotCommand> sent_commands;
+  std::vector<std::string> order;  // "J<id>" journal entries, "C<id>" commands, as emitted
+
+ private:
+  PickJournal* file_;
+};
+
+TEST(Geometry, TiltedViewsLookAtTheSamePointFromTheSameDistance) {
+  auto g = test_geometry();
+  g.rig_centre_in_camera = Eigen::Vector3d(0.05, 0, 0);  // a 100 mm baseline
+  const Eigen::Vector3d target(0.1, -0.05, 0.06);
+  for (const Tilt& tilt : Settings{}.tilts) {
+    const auto camera = fine_camera(g, target, &tilt);
+    // The rig's centre, not the left camera, looks at the target.
+    const Eigen::Vector3d seen =
+        camera * (g.rig_centre_in_camera + Eigen::Vector3d(0, 0, g.fine_distance));
+    EXPECT_LT((seen - target).norm(), 1e-9);
+    const double angle = std::acos(camera.linear().col(2).dot(Eigen::Vector3d(0, 0, -1)));
+    EXPECT_NEAR(angle, std::abs(tilt.angle), 1e-9);
+    // The flange carries the camera there through the hand-eye.
+    const auto flange = flange_for_camera(g, camera);
+    EXPECT_LT(((flange * g.camera_in_flange).matrix() - camera.matrix()).norm(), 1e-9);
+  }
+  const auto straight = fine_camera(g, target, nullptr);
+  // Looking down with image x along the bin's x: the left camera sits half a baseline to -x.
+  EXPECT_LT((straight.translation() - (target + Eigen::Vector3d(-0.05, 0, 0.5))).norm(), 1e-9);
+}
+
+TEST(Segments, ViasGoWithThePhaseTheyLeadTo) {
+  auto w = [](msg::WaypointKind k) {
+    msg::Waypoint x;
+    x.kind = k;
+    return x;
+  };
+  using K = msg::WaypointKind;
+  const auto s = segments_of({w(K::via), w(K::pre_grasp), w(K::grasp), w(K::lift), w(K::via),
+                              w(K::via), w(K::place), w(K::via)});
+  ASSERT_EQ(s.size(), 4u);
+  EXPECT_EQ(s[0].phase, "approach");
+  EXPECT_EQ(s[0].waypoints.size(), 2u);
+  EXPECT_EQ(s[1].phase, "grasp");
+  EXPECT_EQ(s[2].phase, "lift");
+  EXPECT_EQ(s[2].waypoints.size(), 1u);
+  EXPECT_EQ(s[3].phase, "place");
+  EXPECT_EQ(s[3].waypoints.size(), 4u);  // two vias before, one after
+  EXPECT_EQ(reason_name("on_edge: near wall 2"), "on_edge");
+  EXPECT_EQ(reason_name("flipped"), "flipped");
+}
+
+TEST(Strategy, EmptiesATwoPartBinAndSaysBinEmpty) {
+  FakeCell cell({{.id = 1, .score = 0.8}, {.id = 2, .score = 0.95}});
+  Harness h;
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.mode(), Mode::finished);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (2 picked)");
+  EXPECT_TRUE(h.saw("bin_empty"));
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2, 1}));  // best score first
+  ASSERT_EQ(h.records.size(), 2u);
+  EXPECT_NE(h.records[0].pick_id, h.records[1].pick_id);
+  for (const auto& r : h.records) {
+    EXPECT_EQ(r.status, msg::Status::ok) << r.reason;
+    EXPECT_EQ(r.grasp_id, 2u);
+    EXPECT_EQ(r.grasp, "hub_outside");
+    EXPECT_EQ(r.attempts, 1u);
+    EXPECT_GE(r.finished_ns, r.started_ns);
+  }
+  // Rescan after every pick: three overviews (two picks, then the empty bin).
+  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
+                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+            3);
+  // Every robot command of a pick was journaled before it went out.
+  for (const auto& e : h.journaled) {
+    if (e.request_id == 0) continue;
+    const auto j = std::find(h.order.begin(), h.order.end(), "J" + std::to_string(e.request_id));
+    const auto c = std::find(h.order.begin(), h.order.end(), "C" + std::to_string(e.request_id));
+    ASSERT_NE(c, h.order.end());
+    EXPECT_LT(j, c);
+  }
+  // The per-pick report: score and stage times.
+  const auto placed = std::find_if(h.events.begin(), h.events.end(),
+                                   [](const Event& e) { return e.event == "placed"; });
+  ASSERT_NE(placed, h.events.end());
+  EXPECT_NE(placed->detail.find("score 0.950"), std::string::npos) << placed->detail;
+  EXPECT_NE(placed->detail.find("detect"), std::string::npos);
+  EXPECT_NE(placed->detail.find("grasp 2 hub_outside"), std::string::npos);
+  EXPECT_EQ(h.records[0].candidate_id, 2u);
+  EXPECT_EQ(h.records[0].candidate_score, 0.95);
+  // The plan is executed phase by phase: approach, grasp, lift, place per pick.
+  int grasps = 0;
+  for (const auto& c : h.sent_commands) grasps += has_kind(c, msg::WaypointKind::grasp);
+  EXPECT_EQ(grasps, 2);
+}
+
+TEST(Strategy, PoseFailureTiltsTheCameraThenTakesTheNextCandidate) {
+  // 3 never gives a pose; 2 gives one from its third view; 1 at once.
+  FakeCell cell({{.id = 1, .score = 0.7},
+                 {.id = 2, .score = 0.8, .pose_from_view = 3},
+                 {.id = 3, .score = 0.9, .pose_from_view = 0}});
+  Settings s;
+  s.rescan = Rescan::when_spent;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell);
+  ASSERT_GE(h.records.size(), 3u);
+  EXPECT_EQ(h.records[0].status, msg::Status::failed);
+  EXPECT_EQ(h.records[0].attempts, 5u);  // straight down, then the four tilts
+  EXPECT_EQ(h.records[0].reason.rfind("pose_failed: ", 0), 0u) << h.records[0].reason;
+  EXPECT_EQ(h.records[1].status, msg::Status::ok);
+  EXPECT_EQ(h.records[1].attempts, 3u);
+  EXPECT_EQ(h.records[2].status, msg::Status::ok);
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2, 1}));
+  // A failed view of each candidate saved: 5 of part 3, 2 of part 2, then part 3 again.
+  ASSERT_GE(h.failures.size(), 7u);
+  EXPECT_EQ(h.failures[0].attempt, 1u);
+  EXPECT_EQ(h.failures[4].attempt, 5u);
+  EXPECT_EQ(h.failures[0].candidates.size(), 3u);
+  ASSERT_TRUE(h.failures[0].pose.has_value());
+  EXPECT_EQ(h.failures[0].pose->reason, "3 features needed, 1 found");
+  EXPECT_TRUE(h.saw("tilt"));
+  // Part 3 is left: seen again, fails again, nothing touched since: not pickable.
+  EXPECT_EQ(h.strategy.mode(), Mode::finished);
+  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: pose_failed 1");
+  EXPECT_TRUE(h.saw("none_pickable"));
+}
+
+TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
+  FakeCell cell(
+      {{.id = 1, .score = 0.9, .refusal = "on_edge: near wall 2, neither approach clears it"},
+       {.id = 2, .score = 0.8, .refusal = "flipped: every approach from below"},
+       {.id = 3, .score = 0.7, .refusal = "on_edge: near wall 0"}});
+  Harness h;
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.mode(), Mode::finished);
+  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: flipped 1, on_edge 2");
+  ASSERT_EQ(h.records.size(), 3u);
+  for (const auto& r : h.records) EXPECT_EQ(r.status, msg::Status::rejected);
+  EXPECT_EQ(h.records[0].reason, "on_edge: near wall 2, neither approach clears it");
+  // Nothing was touched: one overview, no grasp.
+  EXPECT_EQ(cell.captures.front().purpose, msg::CapturePurpose::overview);
+  for (const auto& c : h.sent_commands) EXPECT_FALSE(has_kind(c, msg::WaypointKind::grasp));
+  EXPECT_EQ(h.failures.size(), 3u);
+  ASSERT_TRUE(h.failures[0].plan.has_value());
+}
+
+TEST(Strategy, DeadPoseEstimatorIsResentWithTheSameIdThenTheFailureBranch) {
+  FakeCell cell({{.id = 1}});
+  cell.pose_estimator_dead = true;
+  Settings s;
+  s.tries = 3;
+  s.pose_deadline = 2;
+  s.tilts = {{'x', 0.26}};
+  Harness h(s);
+  h.start(cell);
+  h.run(cell, 120);
+  // Two views of the one candidate, each sent 3 times with one id, then the list is spent.
+  ASSERT_EQ(cell.captures.size(), 1u + 6u);
+  for (int view = 0; view < 2; ++view) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(cell.captures[1 + view * 3 + k].header.request_id,
+                cell.captures[1 + view * 3].header.request_id);
+    }
+  }
+  EXPECT_NE(cell.captures[1].header.request_id, cell.captures[4].header.request_id);
+  ASSERT_EQ(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].reason.rfind("pose_failed: no PoseEstimate", 0), 0u)
+      << h.records[0].reason;
+  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: pose_failed 1");
+  EXPECT_LT(h.t, 60);  // 6 deadlines of 2 s, not forever
+}
+
+TEST(Strategy, DeadDetectorEndsTheRunAfterTheFailedOverviews) {
+  FakeCell cell({{.id = 1}});
+  cell.detector_dead = true;
+  Settings s;
+  s.tries = 2;
+  s.overview_deadline = 1;
+  s.max_failed_overviews = 2;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell, 120);
+  EXPECT_EQ(h.strategy.mode(), Mode::finished);
+  EXPECT_EQ(h.strategy.end_reason().rfind("overview failed 2 times in a row: no Candidates", 0), 0u)
+      << h.strategy.end_reason();
+  ASSERT_EQ(cell.captures.size(), 4u);
+  EXPECT_EQ(cell.captures[0].header.request_id, cell.captures[1].header.request_id);
+  EXPECT_NE(cell.captures[1].header.request_id, cell.captures[2].header.request_id);
+}
+
+TEST(Strategy, DeadGatewayEndsTheRunWithoutHanging) {
+  FakeCell cell({{.id = 1}});
+  cell.gateway_dead = true;
+  Settings s;
+  s.tries = 3;
+  s.move_deadline = 5;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell, 120);
+  EXPECT_EQ(h.strategy.mode(), Mode::finished);
+  EXPECT_NE(h.strategy.end_reason().find("no result for request"), std::string::npos);
+  ASSERT_EQ(cell.commands.size(), 3u);
+  EXPECT_EQ(cell.commands[0], cell.commands[2]);  // the same request, resent
+  EXPECT_LT(h.t, 20);
+}
+
+TEST(Strategy, CollisionStopsAndNothingMovesUntilAck) {
+  FakeCell cell({{.id = 1}, {.id = 2, .score = 0.5}});
+  cell.collide_on = "approach";
+  Harness h;
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.mode(), Mode::fault);
+  EXPECT_TRUE(h.saw("fault"));
+  ASSERT_EQ(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].status, msg::Status::failed);
+  EXPECT_EQ(h.records[0].reason.rfind("fault: ", 0), 0u) << h.records[0].reason;
+  const auto moves = cell.commands.size();
+  h.run(cell, 60, false);
+  h.take(h.strategy.control(msg::CellCommand::start, 2, h.now()));
+  EXPECT_EQ(h.control_answer().rfind("refused", 0), 0u) << h.control_answer();
+  h.take(h.strategy.control(msg::CellCommand::resume, 3, h.now()));
+  h.run(cell, 10, false);
+  EXPECT_EQ(cell.commands.size(), moves);  // nothing moved
+  // The robot still reports the collision: ack is refused.
+  h.take(h.strategy.robot_state(cell.state(), h.now()));
+  h.take(h.strategy.control(msg::CellCommand::ack, 4, h.now()));
+  EXPECT_EQ(h.control_answer().rfind("refused", 0), 0u);
+  EXPECT_EQ(h.strategy.mode(), Mode::fault);
+  // Cleared at the controller, acknowledged, started: the cell moves again and finishes.
+  cell.clear_fault();
+  h.take(h.strategy.robot_state(cell.state(), h.now()));
+  h.take(h.strategy.control(msg::CellCommand::ack, 5, h.now()));
+  EXPECT_EQ(h.strategy.mode(), Mode::waiting);
+  EXPECT_EQ(cell.commands.size(), moves);
+  h.take(h.strategy.control(msg::CellCommand::start, 6, h.now()));
+  h.run(cell);
+  EXPECT_GT(cell.commands.size(), moves);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (2 picked)");
+}
+
+TEST(Strategy, FaultStateAloneStopsTheRun) {
+  FakeCell cell({{.id = 1}});
+  Harness h;
+  h.start(cell);
+  auto faulted = cell.state();
+  faulted.fault = true;
+  faulted.fault_reason = "EMERGENCY_STOP";
+  h.take(h.strategy.robot_state(faulted, h.now()));
+  EXPECT_EQ(h.strategy.mode(), Mode::fault);
+  EXPECT_NE(h.strategy.status().find("EMERGENCY_STOP"), std::string::npos);
+  // A link that is down is no fault of the robot's: it does not stop the cell.
+  FakeCell cell2({{.id = 1}});
+  Harness h2;
+  h2.start(cell2);
+  auto down = cell2.state();
+  down.connected = false;
+  down.fault = true;
+  down.fault_reason = "controller link down: connection refused";
+  h2.take(h2.strategy.robot_state(down, h2.now()));
+  EXPECT_EQ(h2.strategy.mode(), Mode::running);
+}
+
+TEST(Strategy, PauseFinishesTheMotionAndHoldsResumeContinues) {
+  FakeCell cell({{.id = 1}});
+  Harness h;
+  h.start(cell);
+  ASSERT_EQ(h.commands.size(), 1u);  // the move to the overview pose is out
+  h.take(h.strategy.control(msg::CellCommand::pause, 2, h.now()));
+  EXPECT_EQ(h.strategy.mode(), Mode::paused);
+  EXPECT_EQ(h.control_answer(), "paused");
+  h.run(cell, 30, false);  // the move finishes; then nothing is sent however long
+  EXPECT_EQ(cell.commands.size(), 1u);
+  EXPECT_TRUE(cell.captures.empty());
+  EXPECT_NE(h.strategy.status().find("holding"), std::string::npos) << h.strategy.status();
+  h.take(h.strategy.control(msg::CellCommand::resume, 3, h.now()));
+  EXPECT_EQ(h.strategy.mode(), Mode::running);
+  EXPECT_EQ(h.captures.size(), 1u);  // the overview capture goes out now
+  EXPECT_EQ(h.strategy.status(), "running: overview: capturing");
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+}
+
+TEST(Strategy, StopBeforeTheGraspEndsAfterTheMotionStopInTheBinPlacesFirst) {
+  {
+    FakeCell cell({{.id = 1}, {.id = 2}});
+    Harness h;
+    h.start(cell);
+    h.step_until(cell, msg::WaypointKind::pre_grasp);  // the approach is out: stop
+    h.take(h.strategy.control(msg::CellCommand::stop, 2, h.now()));
+    EXPECT_EQ(h.strategy.mode(), Mode::stopping);
+    h.run(cell);
+    EXPECT_EQ(h.strategy.mode(), Mode::finished);
+    EXPECT_EQ(h.strategy.end_reason(), "stopped by the operator");
+    EXPECT_TRUE(cell.placed.empty());
+    for (const auto& c : h.sent_commands) EXPECT_FALSE(has_kind(c, msg::WaypointKind::grasp));
+    ASSERT_EQ(h.records.size(), 1u);
+    EXPECT_EQ(h.records[0].reason, "stopped: by the operator");
+  }
+  {
+    FakeCell cell({{.id = 1}, {.id = 2}});
+    Harness h;
+    h.start(cell);
+    h.step_until(cell, msg::WaypointKind::grasp);
+    h.take(h.strategy.control(msg::CellCommand::stop, 2, h.now()));
+    h.run(cell);
+    EXPECT_EQ(h.strategy.end_reason(), "stopped by the operator");
+    EXPECT_EQ(cell.placed.size(), 1u);  // the part in the gripper was placed
+    ASSERT_EQ(h.records.size(), 1u);
+    EXPECT_EQ(h.records[0].status, msg::Status::ok);
+  }
+}
+
+TEST(Strategy, MissedGraspBacksOutAlongTheLiftAndLooksAgain) {
+  FakeCell cell({{.id = 1, .slips = true}});
+  Harness h;
+  h.start(cell);
+  h.run(cell);
+  ASSERT_GE(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].reason, "missed: the gripper closed on nothing");
+  EXPECT_TRUE(h.saw("retreat"));
+  // The pile was touched: looked at again, up to max_fruitless_overviews, then not pickable.
+  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: missed 1");
+  EXPECT_EQ(h.records.size(), 3u);
+}
+
+TEST(Journal, RestartNeverReusesAPickIdAndContinuesTheOpenPick) {
+  const testkit::TempDir dir;
+  const auto path = dir.path() + "/sequencer-1.jsonl";
+  std::uint64_t first_pick = 0;
+  std::uint64_t grasp_request = 0;
+  {
+    PickJournal journal(path);
+    FakeCell cell({{.id = 1, .score = 0.9}, {.id = 2, .score = 0.8}});
+    Harness h({}, journal.recovered(), &journal);
+    h.start(cell);
+    // Run until the grasp command is out, then "crash" before it is answered.
+    h.step_until(cell, msg::WaypointKind::grasp);
+    first_pick = h.journaled.back().pick_id;
+    grasp_request = h.commands.front().header.request_id;
+    // The gateway did run it (the robot holds the part), but the answer never came back.
+    cell.answer(h.commands.front());
+    ASSERT_TRUE(cell.state().holding_part);
+    std::ofstream(path, std::ios::app) << "{\"pick\": 99, \"sta";  // torn by the crash
+    // The restarted sequencer: the same pick goes on, the grasp request resent as it was.
+    PickJournal reopened(path);
+    ASSERT_TRUE(reopened.recovered().open.has_value());
+    EXPECT_EQ(reopened.recovered().open->pick_id, first_pick);
+    EXPECT_EQ(reopened.recovered().open->state, "grasp");
+    Harness r({}, reopened.recovered(), &reopened);
+    // The fake gateway remembers: the same id gets the first result (DESIGN §6).
+    r.start(cell);
+    ASSERT_EQ(r.commands.size(), 1u);
+    EXPECT_EQ(r.commands.front().header.request_id, grasp_request);
+    r.commands.pop_front();
+    auto again = cell.state();
+    msg::RobotCommandResult first;
+    first.header.request_id = grasp_request;
+    r.take(r.strategy.command_result(first, r.now()));
+    r.take(r.strategy.robot_state(again, r.now()));
+    r.run(cell);
+    EXPECT_EQ(r.strategy.end_reason(), "bin empty (2 picked)");
+    ASSERT_EQ(r.records.size(), 2u);
+    EXPECT_EQ(r.records[0].pick_id, first_pick);  // continued, not a new pick
+    EXPECT_EQ(r.records[0].status, msg::Status::ok);
+    EXPECT_GT(r.records[1].pick_id, first_pick);
+    // Only one grasp of the first part: the resend was answered, not run again.
+    EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{1, 2}));
+  }
+  // A third start: every pick id so far is above, request ids too.
+  PickJournal third(path);
+  EXPECT_GE(third.recovered().last_pick_id, first_pick + 1);
+  EXPECT_FALSE(third.recovered().open.has_value());
+  ASSERT_TRUE(third.recovered().last_closed.has_value());
+  FakeCell cell({{.id = 5}});
+  Harness h({}, third.recovered());
+  h.start(cell);
+  h.run(cell);
+  ASSERT_EQ(h.records.size(), 1u);
+  EXPECT_GT(h.records[0].pick_id, third.recovered().last_pick_id);
+  EXPECT_GT(h.sent_commands.front().header.request_id, third.recovered().last_request_id);
+}
+
+TEST(Journal, AnOpenPickBeforeTheGraspIsClosedAfterARestart) {
+  const testkit::TempDir dir;
+  const auto path = dir.path() + "/j.jsonl";
+  PickEntry e;
+  e.pick_id = 7;
+  e.state = "fine_search";
+  e.request_id = 1234;
+  e.attempt = 2;
+  e.record.pick_id = 7;
+  e.record.part = "wheel_hub";
+  {
+    PickJournal j(path);
+    j.append(e);
+  }
+  PickJournal j(path);
+  ASSERT_TRUE(j.recovered().open.has_value());
+  EXPECT_EQ(*j.recovered().open, e);
+  FakeCell cell({{.id = 1}});
+  Harness h({}, j.recovered());
+  h.start(cell);
+  ASSERT_GE(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].pick_id, 7u);
+  EXPECT_EQ(h.records[0].reason.rfind("interrupted: ", 0), 0u);
+  h.run(cell);
+  EXPECT_EQ(h.records.back().pick_id, 8u);
+  EXPECT_EQ(h.records.back().status, msg::Status::ok);
+}
+
+TEST(Journal, LinesRoundTrip) {
+  PickEntry e;
+  e.pick_id = 3;
+  e.state = "lift";
+  e.request_id = 99;
+  e.attempt = 2;
+  e.record.pick_id = 3;
+  e.record.part = "brake_disc";
+  e.record.offset = {0.001, 0.002, 0.003, 0.1, 0.2, 0.3};
+  e.record.grasp = "hub_outside";
+  e.record.candidate_id = 4;
+  e.record.candidate_score = 0.87;
+  e.record.detect_ms = 12.5;
+  e.record.pose_ms = 30.25;
+  e.record.grasp_ms = 4.125;
+  msg::Waypoint w;
+  w.kind = msg::WaypointKind::lift;
+  w.flange_pose.position = {0.1, 0.2, 0.3};
+  w.gripper = msg::GripperAction::open;
+  w.gripper_opening = 0.05;
+  w.speed = 0.2;
+  e.segments = {{"approach", {w}}, {"lift", {w, w}}};
+  e.segment = 1;
+  const auto back = from_line(to_line(e));
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(*back, e);
+  EXPECT_FALSE(from_line("{\"pick\": 1}").has_value());
+  EXPECT_FALSE(from_line("not json").has_value());
+}
+
+TEST(Settings, EveryKeyIsReadAndAMistakeIsAConfigError) {
+  const testkit::TempDir dir;
+  const auto s = load_settings(dir.write("s.yaml", R"(
+deadlines_s: {move: 20, overview: 5, pose: 4, grasp: 3, state: 1}
+tries: 4
+tilts: [{axis: y, deg: 10}, {axis: x, deg: -20}]
+max_candidates: 3
+rescan: when_spent
+max_picks: 7
+max_failed_overviews: 2
+max_fruitless_overviews: 1
+save_failures: false
+speeds: {travel: 0.3, pick: 0.1}
+autostart: false
+)"));
+  EXPECT_EQ(s.move_deadline, 20);
+  EXPECT_EQ(s.grasp_deadline, 3);
+  EXPECT_EQ(s.tries, 4);
+  ASSERT_EQ(s.tilts.size(), 2u);
+  EXPECT_EQ(s.tilts[0].axis, 'y');
+  EXPECT_NEAR(s.tilts[1].angle, -20 * 3.14159265358979 / 180, 1e-12);
+  EXPECT_EQ(s.rescan, Rescan::when_spent);
+  EXPECT_EQ(s.max_picks, 7);
+  EXPECT_FALSE(s.save_failures);
+  EXPECT_EQ(s.pick_speed, 0.1);
+  EXPECT_FALSE(s.autostart);
+  EXPECT_EQ(load_settings("").tries, Settings{}.tries);
+  for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
+                          "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n"}) {
+    EXPECT_THROW(load_settings(dir.write("bad.yaml", bad)), config::ConfigError) << bad;
+  }
+}
+
+TEST(Strategy, MaxPicksEndsTheRun) {
+  FakeCell cell({{.id = 1}, {.id = 2}, {.id = 3}});
+  Settings s;
+  s.max_picks = 2;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "max picks reached (2 picked)");
+  EXPECT_EQ(cell.parts().size(), 1u);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Journal, AfterARestartAPartLostFromTheGripperIsBackedOutOfTheBin) {
+  // The journal says the part was held; the robot says it is not (it slipped meanwhile).
+  FakeCell cell({{.id = 1}});
+  PickEntry e;
+  e.pick_id = 4;
+  e.state = "grasped";
+  e.request_id = 500;
+  e.record.pick_id = 4;
+  e.record.part = "wheel_hub";
+  msg::Waypoint w;
+  w.kind = msg::WaypointKind::grasp;
+  w.flange_pose.orientation = {1, 0, 0, 0};
+  e.segments = {{"approach", {w}}, {"grasp", {w}}, {"lift", {w}}, {"place", {w}}};
+  e.segment = 1;
+  JournalContents j;
+  j.last_pick_id = 4;
+  j.last_request_id = 500;
+  j.open = e;
+  Harness h({}, j);
+  h.start(cell);
+  ASSERT_EQ(h.commands.size(), 1u);
+  EXPECT_EQ(h.commands.front().waypoints, e.segments[2].waypoints);  // out along the lift
+  EXPECT_EQ(h.journaled.back().state, "retreat");
+  h.run(cell);
+  ASSERT_GE(h.records.size(), 2u);
+  EXPECT_EQ(h.records[0].pick_id, 4u);
+  EXPECT_EQ(h.records[0].reason, "missed: the gripper closed on nothing");
+  EXPECT_EQ(h.records[1].pick_id, 5u);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+}
+
+TEST(Strategy, APartInTheGripperThatNoPickExplainsIsAFault) {
+  FakeCell cell({{.id = 1}});
+  auto holding = cell.state();
+  holding.holding_part = true;
+  Harness h;
+  h.take(h.strategy.robot_state(holding, h.now()));
+  h.take(h.strategy.control(msg::CellCommand::start, 1, h.now()));
+  EXPECT_EQ(h.strategy.mode(), Mode::fault);
+  EXPECT_TRUE(h.commands.empty());
+  EXPECT_NE(h.strategy.status().find("holds a part"), std::string::npos);
+}
+
+}  // namespace

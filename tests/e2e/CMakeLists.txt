@@ -1,0 +1,40 @@
+# End to end (issue 6): prepare the simulated cell once (a ctest fixture), then empty a 5-part
+# bin with all services of one flavour, per built flavour, and split across flavours.
+find_package(nlohmann_json REQUIRED)
+add_executable(cell_e2e_test cell_e2e_test.cpp)
+target_link_libraries(cell_e2e_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+binpick_warnings(cell_e2e_test)
+set_target_properties(cell_e2e_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+
+list(GET BINPICK_VENDORS 0 first_vendor)
+set(services binpick binpick-sim binpick-robot-gateway binpick-camera binpick-detector
+  binpick-pose-estimator binpick-grasp-planner binpick-sequencer)
+foreach(vendor IN LISTS BINPICK_VENDORS)
+  foreach(s IN LISTS services)
+    add_dependencies(cell_e2e_test ${s}.${vendor})
+  endforeach()
+endforeach()
+
+set(data ${CMAKE_BINARY_DIR}/e2e/cell-data)
+function(e2e_test name filter vendor flavours)
+  get_property(domain GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
+  math(EXPR next "${domain} + 1")
+  set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
+  add_test(NAME ${name} COMMAND cell_e2e_test --gtest_filter=CellEndToEnd.${filter})
+  set_tests_properties(${name} PROPERTIES LABELS "integration;e2e" TIMEOUT 900
+    ENVIRONMENT "BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR};BINPICK_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config;BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml;BINPICK_INTERFACES=127.0.0.1;BINPICK_PEERS=127.0.0.1;BINPICK_E2E_TOOL=${CMAKE_BINARY_DIR}/${vendor}/bin/binpick;BINPICK_E2E_DATA=${data};BINPICK_E2E_DOMAIN=${domain};BINPICK_E2E_FLAVOURS=${flavours}")
+endfunction()
+
+e2e_test(cell_e2e_prepare Prepare ${first_vendor} "")
+set_tests_properties(cell_e2e_prepare PROPERTIES FIXTURES_SETUP e2e_cell)
+foreach(vendor IN LISTS BINPICK_VENDORS)
+  e2e_test(cell_e2e_run.${vendor} FivePartBinEmptied ${vendor} "")
+  set_tests_properties(cell_e2e_run.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
+    RESOURCE_LOCK e2e_cell_data)
+endforeach()
+if("fastdds" IN_LIST BINPICK_VENDORS AND "cyclonedds" IN_LIST BINPICK_VENDORS)
+  e2e_test(cell_e2e_run.split FivePartBinEmptied cyclonedds
+    "camera=fastdds,pose-estimator=fastdds,robot-gateway=fastdds")
+  set_tests_properties(cell_e2e_run.split PROPERTIES FIXTURES_REQUIRED e2e_cell
+    RESOURCE_LOCK e2e_cell_data)
+endif()

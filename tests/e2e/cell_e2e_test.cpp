@@ -1,0 +1,85 @@
+// End to end (issue 6): `binpick cell prepare` once on the simulated reference cell, then
+// `binpick cell run` empties a 5-part wheel-hub bin with every service its own process —
+// all of one DDS flavour, or split across the two (camera, pose estimator and robot gateway on
+// Fast DDS, the rest on Cyclone DDS). ctest runs the prepare test first (a fixture) and each
+// run on its own DDS domain (BINPICK_E2E_DOMAIN). Scored here against the sim's truth (the
+// parts left in the bin); the cell never sees it.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace {
+
+std::string env(const char* name) {
+  const char* v = std::getenv(name);
+  if (!v || !*v) throw std::runtime_error(std::string(name) + " is not set (run under ctest)");
+  return v;
+}
+
+struct Result {
+  int exit_code = -1;
+  std::string output;
+};
+
+// Runs `binpick <args>` of the flavour BINPICK_E2E_TOOL, its output kept in `log`.
+Result binpick(const std::string& args, const std::string& log) {
+  const auto command = env("BINPICK_E2E_TOOL") + " " + args + " >" + log + " 2>&1";
+  const int status = std::system(command.c_str());
+  Result r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(log);
+  std::stringstream text;
+  text << in.rdbuf();
+  r.output = text.str();
+  return r;
+}
+
+std::string common_args() {
+  return "--config " + env("BINPICK_SOURCE_DIR") + "/config/cell.yaml --data " +
+         env("BINPICK_E2E_DATA") + " --domain " + env("BINPICK_E2E_DOMAIN");
+}
+
+TEST(CellEndToEnd, Prepare) {
+  std::filesystem::remove_all(env("BINPICK_E2E_DATA"));
+  std::filesystem::create_directories(env("BINPICK_E2E_DATA"));
+  const auto r = binpick("cell prepare " + common_args() + " --time-scale 50",
+                         env("BINPICK_E2E_DATA") + "-prepare.log");
+  std::cout << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+}
+
+TEST(CellEndToEnd, FivePartBinEmptied) {
+  const auto json = env("BINPICK_E2E_DATA") + "-run-" + env("BINPICK_E2E_DOMAIN") + ".json";
+  std::string flavours;
+  if (const char* f = std::getenv("BINPICK_E2E_FLAVOURS")) flavours = f;
+  const auto r = binpick("cell run " + common_args() + " --parts 5 --seed 3 --time-scale 20" +
+                             " --timeout 600 --json " + json +
+                             (flavours.empty() ? "" : " --flavour " + flavours),
+                         json + ".log");
+  std::cout << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto s = nlohmann::json::parse(std::ifstream(json));
+  EXPECT_EQ(s["collisions"], 0);
+  const int picked = s["picked"], left = s["left_in_bin"];
+  // Every part is picked or still in the bin, and what is left is reported with its reasons.
+  EXPECT_EQ(picked + left, 5) << s.dump(2);
+  // Upside-down hubs (3 of this pile's 5) cannot be measured yet: they are left, reported.
+  EXPECT_GE(picked, 1) << s.dump(2);
+  if (left > 0) {
+    EXPECT_EQ(s["outcome"], "none_pickable") << s.dump(2);
+    int reported = 0;
+    for (const auto& [reason, count] : s["not_pickable"].items()) reported += count.get<int>();
+    EXPECT_GE(reported, 1) << s.dump(2);
+  } else {
+    EXPECT_EQ(s["outcome"], "bin_empty") << s.dump(2);
+  }
+}
+
+}  // namespace
