@@ -16,25 +16,26 @@ foreach(vendor IN LISTS BINPICK_VENDORS)
 endforeach()
 
 set(data ${CMAKE_BINARY_DIR}/e2e/cell-data)
-function(e2e_test name filter vendor flavours)
+# `group` is the label the ctest presets select by: neutral, a vendor, or cross.
+function(e2e_test name filter vendor flavours group)
   get_property(domain GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
   math(EXPR next "${domain} + 1")
   set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
   add_test(NAME ${name} COMMAND cell_e2e_test --gtest_filter=CellEndToEnd.${filter})
-  set_tests_properties(${name} PROPERTIES LABELS "integration;e2e" TIMEOUT 900
+  set_tests_properties(${name} PROPERTIES LABELS "${group};integration;e2e" TIMEOUT 900
     ENVIRONMENT "BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR};BINPICK_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config;BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml;BINPICK_INTERFACES=127.0.0.1;BINPICK_PEERS=127.0.0.1;BINPICK_E2E_TOOL=${CMAKE_BINARY_DIR}/${vendor}/bin/binpick;BINPICK_E2E_DATA=${data};BINPICK_E2E_DOMAIN=${domain};BINPICK_E2E_FLAVOURS=${flavours}")
 endfunction()
 
-e2e_test(cell_e2e_prepare Prepare ${first_vendor} "")
+e2e_test(cell_e2e_prepare Prepare ${first_vendor} "" neutral)
 set_tests_properties(cell_e2e_prepare PROPERTIES FIXTURES_SETUP e2e_cell)
 foreach(vendor IN LISTS BINPICK_VENDORS)
-  e2e_test(cell_e2e_run.${vendor} FivePartBinEmptied ${vendor} "")
+  e2e_test(cell_e2e_run.${vendor} FivePartBinEmptied ${vendor} "" ${vendor})
   set_tests_properties(cell_e2e_run.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
     RESOURCE_LOCK e2e_cell_data)
 endforeach()
 if("fastdds" IN_LIST BINPICK_VENDORS AND "cyclonedds" IN_LIST BINPICK_VENDORS)
   e2e_test(cell_e2e_run.split FivePartBinEmptied cyclonedds
-    "camera=fastdds,pose-estimator=fastdds,robot-gateway=fastdds")
+    "camera=fastdds,pose-estimator=fastdds,robot-gateway=fastdds" cross)
   set_tests_properties(cell_e2e_run.split PROPERTIES FIXTURES_REQUIRED e2e_cell
     RESOURCE_LOCK e2e_cell_data)
 endif()
