@@ -5,7 +5,7 @@ find_package(Eigen3 REQUIRED)
 
 binpick_add_library(binpick_robot_gateway
   SOURCES limits.cpp command_journal.cpp gateway.cpp link.cpp
-  PUBLIC_LIBS binpick_protocol binpick_msg binpick_log Eigen3::Eigen)
+  PUBLIC_LIBS binpick_protocol binpick_msg binpick_log Eigen3::Eigen PRIVATE_LIBS binpick_process)
 # The headers live next to main.cpp, so that the folder reads top to bottom.
 target_include_directories(binpick_robot_gateway PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 binpick_add_library(binpick_robot_gateway_node SOURCES gateway_node.cpp

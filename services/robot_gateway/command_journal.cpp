@@ -1,15 +1,11 @@
 #include "command_journal.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
-#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include "binpick/process/durable_file.hpp"
 #include "binpick/protocol/messages.hpp"
 
 namespace binpick::gateway {
@@ -18,16 +14,6 @@ namespace {
 std::string line(const JournalEntry& e) {
   return std::to_string(e.request_id) + " " + std::to_string(e.first_id) + " " +
          std::to_string(e.count) + " " + std::to_string(e.boot) + "\n";
-}
-
-void write_durably(const std::string& path, const std::string& text, int flags) {
-  const int fd = open(path.c_str(), flags | O_WRONLY | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
-  const bool ok =
-      write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && fsync(fd) == 0;
-  const int error = errno;
-  close(fd);
-  if (!ok) throw std::runtime_error("cannot write " + path + ": " + std::strerror(error));
 }
 
 }  // namespace
@@ -75,7 +61,7 @@ JournalEntry CommandJournal::record(std::uint64_t request_id, std::uint32_t coun
 }
 
 void CommandJournal::append(const JournalEntry& entry) {
-  if (!path_.empty()) write_durably(path_, line(entry), O_CREAT | O_APPEND);
+  if (!path_.empty()) process::append_durably(path_, line(entry));
 }
 
 void CommandJournal::rewrite() {
@@ -83,12 +69,7 @@ void CommandJournal::rewrite() {
   if (path_.empty()) return;
   std::string text;
   for (const auto& e : entries_) text += line(e);
-  // Through a temporary file and rename, so that a crash leaves the old or the new journal.
-  const auto temporary = path_ + ".new";
-  write_durably(temporary, text, O_CREAT | O_TRUNC);
-  if (std::rename(temporary.c_str(), path_.c_str()) != 0) {
-    throw std::runtime_error("cannot replace " + path_ + ": " + std::strerror(errno));
-  }
+  process::replace_durably(path_, text);
 }
 
 }  // namespace binpick::gateway

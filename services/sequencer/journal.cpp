@@ -1,15 +1,12 @@
 #include "journal.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+
+#include "binpick/process/durable_file.hpp"
 
 namespace binpick::sequencer {
 namespace {
@@ -98,16 +95,6 @@ Segment segment_from(const json& j) {
   return s;
 }
 
-void write_durably(const std::string& path, const std::string& text, int flags) {
-  const int fd = open(path.c_str(), flags | O_WRONLY | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + path + ": " + std::strerror(errno));
-  const bool ok =
-      write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && fsync(fd) == 0;
-  const int error = errno;
-  close(fd);
-  if (!ok) throw std::runtime_error("cannot write " + path + ": " + std::strerror(error));
-}
-
 }  // namespace
 
 std::string to_line(const PickEntry& e) {
@@ -167,8 +154,7 @@ PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
     }
   }
   in.close();
-  // Compacted (the ids, the last closed pick, the open pick) through a temporary file and
-  // rename, so that a crash leaves the old or the new journal.
+  // Compacted: the ids, the last closed pick, the open pick.
   std::string compact =
       json{{"ids", {{"pick", r.last_pick_id}, {"request", r.last_request_id}}}}.dump() + "\n";
   if (r.last_closed) {
@@ -179,15 +165,11 @@ PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
     compact += to_line(closed) + "\n";
   }
   if (r.open) compact += to_line(*r.open) + "\n";
-  const auto temporary = path_ + ".new";
-  write_durably(temporary, compact, O_CREAT | O_TRUNC);
-  if (std::rename(temporary.c_str(), path_.c_str()) != 0) {
-    throw std::runtime_error("cannot replace " + path_ + ": " + std::strerror(errno));
-  }
+  process::replace_durably(path_, compact);
 }
 
 void PickJournal::append(const PickEntry& entry) {
-  if (!path_.empty()) write_durably(path_, to_line(entry) + "\n", O_CREAT | O_APPEND);
+  if (!path_.empty()) process::append_durably(path_, to_line(entry) + "\n");
 }
 
 }  // namespace binpick::sequencer
