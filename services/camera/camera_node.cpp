@@ -48,8 +48,11 @@ CameraNode::CameraNode(service::Runtime& runtime, std::unique_ptr<Backend> backe
                 {.on_data =
                      [this](const msg::RobotState& s) {
                        if (s.cell_id != runtime_.cell_id()) return;
-                       const std::lock_guard lock(mutex_);
-                       robot_ = s;
+                       {
+                         const std::lock_guard lock(mutex_);
+                         robot_ = s;
+                       }
+                       robot_changed_.notify_all();
                      }}),
       requests_in_(runtime.participant(), bus::topics::capture_request,
                    {.on_data = [this](const msg::CaptureRequest& r) { on_request(r); }}) {}
@@ -73,6 +76,8 @@ void CameraNode::on_request(const msg::CaptureRequest& request) {
   } else {
     BINPICK_LOG(warn, id) << "capture failed: " << frame.reason;
   }
+  // The frame's stamp: when it is written, so that its consumers' times exclude the capture.
+  frame.header.stamp_ns = service::now_ns();
   if (!frames_out_.write(frame)) {
     BINPICK_LOG(error, id) << "StereoFrame not written";
   }
@@ -90,7 +95,10 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
   frame.hint = request.hint;
   std::optional<msg::RobotState> robot;
   {
-    const std::lock_guard lock(mutex_);
+    std::unique_lock lock(mutex_);
+    robot_changed_.wait_for(lock, settings_.state_wait, [&] {
+      return !state_problem(robot_, service::now_ns(), settings_.max_state_age);
+    });
     robot = robot_;
   }
   frame.capture_stamp_ns = service::now_ns();

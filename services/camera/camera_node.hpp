@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <condition_variable>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -19,6 +20,9 @@ namespace binpick::camera {
 struct NodeSettings {
   // A RobotState older than this is not the robot's pose now: the capture fails.
   std::chrono::milliseconds max_state_age{500};
+  // A capture asked for right after a motion may see a RobotState of the motion still (the
+  // gateway's stream lags it by a sample or two): it waits this long for one that allows it.
+  std::chrono::milliseconds state_wait{500};
   std::size_t remembered_frames = 4;  // replies kept for repeated request ids
 };
 
@@ -42,6 +46,7 @@ class CameraNode : public service::Node {
   std::deque<msg::StereoFrame> replies_;  // the request thread's own
 
   std::mutex mutex_;
+  std::condition_variable robot_changed_;
   std::optional<msg::RobotState> robot_;
   std::int64_t robot_received_ns_ = 0;
   bus::Subscriber<msg::RobotState> robot_in_;

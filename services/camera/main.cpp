@@ -47,6 +47,7 @@ settings file (every key optional):
   files: {folder: recordings/}
   v4l2: {left: /dev/video0, right: /dev/video1, width: 640, height: 480}
   max_state_age_ms: 500      # an older RobotState is not the robot's pose now
+  state_wait_ms: 500         # how long a capture waits for a RobotState that allows it
 )"};
 
 struct Settings {
@@ -63,7 +64,8 @@ constexpr std::array<std::string_view, 3> kBackends = {"sim", "files", "v4l2"};
 Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
-  const auto top = config::load_file(path).as_map({"backend", "files", "v4l2", "max_state_age_ms"});
+  const auto top = config::load_file(path).as_map(
+      {"backend", "files", "v4l2", "max_state_age_ms", "state_wait_ms"});
   if (const auto v = top.optional("backend"))
     s.backend = static_cast<int>(v->as_choice({kBackends[0], kBackends[1], kBackends[2]}));
   if (const auto v = top.optional("files")) {
@@ -80,6 +82,8 @@ Settings load_settings(const std::string& path) {
   }
   s.node.max_state_age = std::chrono::milliseconds(
       top.get("max_state_age_ms", std::int64_t{s.node.max_state_age.count()}, 1, 60000));
+  s.node.state_wait = std::chrono::milliseconds(
+      top.get("state_wait_ms", std::int64_t{s.node.state_wait.count()}, 0, 10000));
   return s;
 }
 

@@ -13,8 +13,11 @@ SimBackend::SimBackend(bus::Participant& participant, const cell::CellConfig& ce
       scene_(cell),
       world_in_(participant, bus::topics::sim_world, {.on_data = [this](const msg::sim::World& w) {
                   if (w.header.cell_id != cell_.cell_id) return;
-                  const std::lock_guard lock(mutex_);
-                  world_ = w;
+                  {
+                    const std::lock_guard lock(mutex_);
+                    world_ = w;
+                  }
+                  world_arrived_.notify_all();
                 }}) {}
 
 const sim::PartModel& SimBackend::model(const std::string& part) {
@@ -32,7 +35,10 @@ const sim::PartModel& SimBackend::model(const std::string& part) {
 Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed) {
   std::optional<msg::sim::World> world;
   {
-    const std::lock_guard lock(mutex_);
+    // Right after start-up discovery may still be under way: the sim's (transient-local)
+    // World arrives within moments.
+    std::unique_lock lock(mutex_);
+    world_arrived_.wait_for(lock, std::chrono::seconds(2), [&] { return world_.has_value(); });
     world = world_;
   }
   if (!world) throw CaptureError("no sim/World from binpick-sim yet");

@@ -4,6 +4,7 @@
 // config/cell.yaml perturbed by the twin's seed, as binpick-sim and `binpick sim render` do.
 #pragma once
 
+#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -36,6 +37,7 @@ class SimBackend : public Backend {
   std::unique_ptr<render::Renderer> renderer_;
 
   std::mutex mutex_;
+  std::condition_variable world_arrived_;
   std::optional<msg::sim::World> world_;
   bus::Subscriber<msg::sim::World> world_in_;  // last: its callback uses the members above
 };

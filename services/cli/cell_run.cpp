@@ -286,12 +286,16 @@ int run(const CellRunOptions& o) {
   }
 
   Observed seen;
+  // A sequencer republishes the last record of an earlier run at start-up: not this run's.
+  const std::int64_t run_started_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                          std::chrono::system_clock::now().time_since_epoch())
+                                          .count();
   bus::Participant participant({.domain_id = o.domain,
                                 .name = "binpick-cell-run",
                                 .qos = bus::load_qos_config(bus::default_qos_path())});
   bus::Subscriber<msg::PickRecord> picks_in(
       participant, bus::topics::pick_record, {.on_data = [&](const msg::PickRecord& r) {
-        if (r.cell_id != cell.cell_id) return;
+        if (r.cell_id != cell.cell_id || r.finished_ns < run_started_ns) return;
         const std::lock_guard lock(seen.mutex);
         seen.picks[r.pick_id] = {
             r, r.status == msg::Status::ok ? score(r, seen.attaches, symmetry) : std::nullopt};

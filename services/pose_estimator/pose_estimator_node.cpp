@@ -144,6 +144,8 @@ void PoseEstimatorNode::on_frame(const msg::StereoFrame& frame) {
                           << (reply.status == msg::Status::rejected ? "rejected: " : "failed: ")
                           << reply.reason;
   }
+  // Stamped when written: the estimate's compute belongs to the pose stage, not the plan's.
+  reply.header.stamp_ns = service::now_ns();
   if (!estimates_out_.write(reply)) {
     BINPICK_LOG(error, id) << "PoseEstimate not written";
   }

@@ -447,6 +447,7 @@ Output Strategy::command_result(const msg::RobotCommandResult& result, Now now) 
     case Phase::to_overview: {
       msg::CaptureRequest r;
       r.header.request_id = overview_id_ = next_request_id();
+      overview_frame_ns_ = 0;
       r.purpose = msg::CapturePurpose::overview;
       set_status("overview: capturing");
       event(out, "capture", "overview", r.header.request_id);
@@ -482,6 +483,7 @@ Output Strategy::frame_seen(std::uint64_t request_id, msg::Status status, std::i
   // Kept whenever it comes: the frame may arrive after the result it led to.
   frame_stamps_[request_id] = stamp_ns;
   while (frame_stamps_.size() > 16) frame_stamps_.erase(frame_stamps_.begin());
+  if (request_id == overview_id_) overview_frame_ns_ = stamp_ns;
   if (!pending_ || pending_->id != request_id || status != msg::Status::ok) return out;
   if (pending_->phase == Phase::overview) event(out, "detect", "", request_id);
   if (pending_->phase == Phase::fine_pose) event(out, "pose", "", request_id);
@@ -731,7 +733,7 @@ void Strategy::segment_done(Output& out, Now now) {
   // The last segment (the place) is done. The compute of the stages from the samples' stamps:
   // every frame has come by now.
   auto& record = p.entry.record;
-  record.detect_ms = frame_compute_ms(overview_id_, candidates_ns_, detect_ms_);
+  record.detect_ms = compute_ms(overview_frame_ns_, candidates_ns_, detect_ms_);
   record.pose_ms = frame_compute_ms(p.capture_id, p.pose_ns, p.pose_ms);
   record.grasp_ms = compute_ms(p.pose_ns, p.plan_ns, p.grasp_ms);
   ++picked_;

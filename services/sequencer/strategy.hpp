@@ -210,6 +210,9 @@ class Strategy {
   std::uint64_t overview_id_ = 0;
   double detect_ms_ = 0;  // overview capture request to Candidates
   std::int64_t candidates_ns_ = 0;
+  // The overview frame's stamp, kept for the whole overview: the failed views of its picks
+  // may push it out of frame_stamps_' window before a pick closes.
+  std::int64_t overview_frame_ns_ = 0;
   std::map<std::uint64_t, std::int64_t> frame_stamps_;  // of our latest frames, by request
   std::vector<msg::Candidate> candidates_;
   std::size_t next_candidate_ = 0;

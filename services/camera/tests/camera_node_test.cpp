@@ -151,6 +151,18 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
   }
   EXPECT_EQ(moving.status, msg::Status::failed);
   EXPECT_NE(moving.reason.find("moving"), std::string::npos) << moving.reason;
+
+  // Asked while the last state still says moving, the capture waits for the state that
+  // says the motion ended (the gateway's stream lags the motion's end), well within
+  // state_wait, and is taken at that pose.
+  const auto still = robot_at(0.72);
+  std::jthread motion_ends([&] {
+    std::this_thread::sleep_for(150ms);
+    EXPECT_TRUE(gateway.write(still));
+  });
+  const auto after_motion = request(id++, msg::CapturePurpose::fine);
+  EXPECT_EQ(after_motion.status, msg::Status::ok) << after_motion.reason;
+  EXPECT_EQ(after_motion.flange_pose, still.flange_pose);
 }
 
 }  // namespace

@@ -319,6 +319,30 @@ TEST(SequencerNode, EmptiesABinOverTheBusAndNeverReusesAPickIdAfterARestart) {
   EXPECT_EQ(records.back().status, msg::Status::ok);
 }
 
+TEST(SequencerNode, TakesTheDetectComputeFromTheOverviewFrameAfterManyFailedViews) {
+  const testkit::TempDir dir;
+  const auto data = make_data_folder(dir);
+  const int domain = testkit::next_domain();
+  // 18 views of one pick: more frames after the overview's than the sequencer keeps by request.
+  FakeCell cell({{.id = 1, .pose_from_view = 18}});
+  Peers peers(domain, cell);
+  auto settings = test_settings();
+  settings.tilts.assign(17, {'y', 0.26});
+  Sequencer seq(domain, data, settings);
+  ASSERT_TRUE(wait_until([&] { return peers.matched(); }, 10s));
+  EXPECT_EQ(peers.control(msg::CellCommand::start), "started");
+  ASSERT_TRUE(peers.saw("bin_empty"));
+  EXPECT_TRUE(wait_until([&] { return peers.records().size() == 1; }, 5s));
+  const auto records = peers.records();
+  ASSERT_EQ(records.size(), 1u);
+  EXPECT_EQ(records[0].status, msg::Status::ok);
+  EXPECT_EQ(records[0].attempts, 18u);
+  // The fake's stamps: the overview frame's 5 ms before its candidates, however many views.
+  EXPECT_NEAR(records[0].detect_ms, 5, 1e-6);
+  EXPECT_NEAR(records[0].pose_ms, 5, 1e-6);
+  EXPECT_NEAR(records[0].grasp_ms, 2, 1e-6);
+}
+
 TEST(SequencerNode, PauseHoldsAfterTheMotionResumeContinues) {
   const testkit::TempDir dir;
   const auto data = make_data_folder(dir);
