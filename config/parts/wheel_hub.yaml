@@ -9,7 +9,8 @@
 #   mesh.max_chord_error_mm (optional, default 0.05); collision.ring_segments (default 16).
 #   features: what the pose estimator finds, at least 3 non-collinear. Either derived from
 #     the geometry (`from: bore`, `from: hole` + `index` from 0; circles on the top face the
-#     hole opens into, normal +z) or given: position_mm, normal, radius_mm (circles).
+#     hole opens into, normal +z, or with `face: bottom` on the bottom face, z = 0, normal -z,
+#     which a part lying upside down shows) or given: position_mm, normal, radius_mm (circles).
 #   grasps: tool frame in the part frame (position_mm, rpy_deg about fixed x, y, z; tool z
 #     is the approach direction), opening_mm, symmetry: none | {rotational: n} about part z.
 # Part frame: z on the axis, z = 0 on the bottom face, hole 0 at phase_deg from +x.
@@ -30,6 +31,14 @@ features:
   - {id: hole_2, kind: circle, from: hole, index: 2}
   - {id: hole_3, kind: circle, from: hole, index: 3}
   - {id: hole_4, kind: circle, from: hole, index: 4}
+  # Upside down the hub shows its flange's bottom face, bore and holes in one
+  # plane; the bore tells the faces apart (from the top it is 35 mm above the holes).
+  - {id: bore_bottom, kind: circle, from: bore, face: bottom}
+  - {id: hole_0_bottom, kind: circle, from: hole, index: 0, face: bottom}
+  - {id: hole_1_bottom, kind: circle, from: hole, index: 1, face: bottom}
+  - {id: hole_2_bottom, kind: circle, from: hole, index: 2, face: bottom}
+  - {id: hole_3_bottom, kind: circle, from: hole, index: 3, face: bottom}
+  - {id: hole_4_bottom, kind: circle, from: hole, index: 4, face: bottom}
 grasps:
   # Parallel jaws on the hub's outside, from above.
   - {id: hub_outside, position_mm: [0, 0, 32], rpy_deg: [180, 0, 0], opening_mm: 80,

@@ -274,6 +274,41 @@ TEST_F(PlannerTest, HubStandingSteeplyAtTheWallIsRefusedOnEdge) {
   EXPECT_NEAR(middle.criteria.tilt, 45 * deg, 1e-9);
 }
 
+// Upside down, the hub's taught grasps from above its top face would come from below; one
+// taught for its bottom face (jaws inside the bore, along part +z) is planned instead. Not in
+// wheel_hub.yaml yet: the grasp planner service models neighbours from their candidates as
+// upright hubs, which leaves an upside-down neighbour's flange out of the collision check.
+TEST_F(PlannerTest, UpsideDownHubIsTakenInsideTheBoreFromItsBottomFace) {
+  sim::PartModel hub = **hub_;
+  sim::Grasp bottom;
+  bottom.id = "bore_inside_upside_down";
+  bottom.pose = at(0, 0, 10 * mm);  // 10 mm into the bore, tool z along part +z
+  bottom.opening = 50 * mm;
+  bottom.rotational_symmetry = 5;
+  hub.part.grasps.push_back(bottom);
+  const Planner p(bin(), {std::make_shared<const sim::PartModel>(hub), *rod_, *disc_});
+  Request r;
+  r.part = "wheel_hub";
+  r.pose = in_bin(at(0.02, -0.01, 0.047) * rx(pi) * rz(20 * deg));  // top face on the floor
+  const Plan plan = p.plan(r);
+  ASSERT_TRUE(plan.ok()) << plan.reason;
+  EXPECT_EQ(hub.part.grasps[static_cast<std::size_t>(plan.grasp)].id, "bore_inside_upside_down");
+  EXPECT_LT(plan.criteria.tilt, 1e-9);
+  // The TCP 10 mm into the bore from the face on top, 37 mm above the floor, on the axis.
+  const Eigen::Vector3d tcp =
+      bin().pose.inverse() *
+      (plan.waypoints[1].flange * p.config().gripper.tool_offset).translation();
+  EXPECT_LT((tcp - Eigen::Vector3d(0.02, -0.01, 0.037)).norm(), 1e-9);
+  EXPECT_NEAR(plan.waypoints[0].gripper_opening, 0.05, 1e-12);
+  EXPECT_FALSE(monitor_contact(plan, r)) << *monitor_contact(plan, r);
+
+  // Upright, that grasp would come from below and the top face's grasps win as before.
+  r.pose = in_bin(at(0.02, -0.01, 0) * rz(20 * deg));
+  const Plan upright = p.plan(r);
+  ASSERT_TRUE(upright.ok()) << upright.reason;
+  EXPECT_NE(hub.part.grasps[static_cast<std::size_t>(upright.grasp)].id, "bore_inside_upside_down");
+}
+
 TEST_F(PlannerTest, UpsideDownHubIsRefusedAsFlipped) {
   Request r;
   r.part = "wheel_hub";

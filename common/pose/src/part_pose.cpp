@@ -22,6 +22,8 @@ constexpr double kDeg = std::numbers::pi / 180;
 // plane its affine map fits (a hub's bore 35 mm above its flange): a wider radial search.
 constexpr double kMatchPredictionMarginPx = 10;
 constexpr double kMatchPredictionCoverage = 0.5;
+// Features of the two faces closer than this are one place of the part.
+constexpr double kSamePlace = 1e-4;  // [m]
 
 cv::Rect square_roi(const Eigen::Vector2d& centre, double radius, const cv::Size& image) {
   const int r = static_cast<int>(std::ceil(radius));
@@ -74,6 +76,45 @@ std::optional<Eigen::Isometry3d> left_image_pose(const std::vector<detail::Measu
   }
   if (pose.translation().z() <= 0) return std::nullopt;
   return pose;
+}
+
+// A face hypothesis measured: the validated frame and the features as measured for it.
+struct FaceFit {
+  vision::ObjectPose pose;
+  std::vector<detail::Measured> measured;
+};
+
+// The z of the plane most of one face's features lie in (top: normal +z, bottom: -z), or
+// nullopt when the part declares no feature on that face.
+std::optional<double> face_plane(const sim::Part& part, bool top) {
+  std::optional<double> z;
+  std::size_t best = 0;
+  const auto on_face = [&](const sim::Feature& f) { return (top ? 1 : -1) * f.normal.z() > 0.999; };
+  for (const auto& f : part.features) {
+    if (!on_face(f)) continue;
+    const auto count =
+        std::count_if(part.features.begin(), part.features.end(), [&](const sim::Feature& g) {
+          return on_face(g) && std::abs(g.position.z() - f.position.z()) < 1e-5;
+        });
+    if (static_cast<std::size_t>(count) > best) {
+      best = static_cast<std::size_t>(count);
+      z = f.position.z();
+    }
+  }
+  return z;
+}
+
+// The part turned over about its x axis, its bottom face's plane where its top face's was: the
+// pose of a part lying upside down whose bottom face the top face's features were matched to
+// (a coplanar, mirror-symmetric set such as a hole circle fits either face). nullopt when the
+// part declares no bottom-face feature.
+std::optional<Eigen::Isometry3d> turned_over(const sim::Part& part) {
+  const auto top = face_plane(part, true);
+  const auto bottom = face_plane(part, false);
+  if (!top || !bottom) return std::nullopt;
+  return Eigen::Translation3d(0, 0, *top) *
+         Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()) *
+         Eigen::Translation3d(0, 0, -*bottom);
 }
 
 }  // namespace
@@ -318,23 +359,70 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
       return finish();
     }
   }
-  auto best_measured = measured;
 
   // Later passes: ellipses predicted from the pose, so that every facing feature is searched
   // where it is and large holes get the perspective-corrected centre.
-  for (int pass = 0; pass < options_.refinement_passes; ++pass) {
-    if (best.status != vision::PoseStatus::ok) break;
-    measured = detail::measure_predicted(view, rig, part_.part, best.in_camera, options_.circle);
-    auto pose = detail::solve(measured, part_features_, rig, view.flange_in_base,
-                              registration_.reference_pose, options_.frame);
-    if (pose.status != vision::PoseStatus::ok) break;
-    best = std::move(pose);
-    best_measured = measured;
+  const auto refine = [&](FaceFit fit, Eigen::Isometry3d from, int passes) {
+    for (int pass = 0; pass < passes; ++pass) {
+      auto m = detail::measure_predicted(view, rig, part_.part, from, options_.circle);
+      auto pose = detail::solve(m, part_features_, rig, view.flange_in_base,
+                                registration_.reference_pose, options_.frame);
+      if (pose.status != vision::PoseStatus::ok) break;
+      from = pose.in_camera;
+      fit = {std::move(pose), std::move(m)};
+    }
+    return fit;
+  };
+  const bool first_ok = best.status == vision::PoseStatus::ok;
+  const Eigen::Isometry3d first_pose = best.in_camera;
+  FaceFit chosen = {std::move(best), std::move(measured)};
+  if (first_ok) chosen = refine(std::move(chosen), first_pose, options_.refinement_passes);
+  std::string ambiguity;
+  // The fine models are of the top face, yet a part lying upside down shows its bottom face,
+  // whose coplanar hole circle the top face's holes fit mirrored (z up where it points down).
+  // So the other face is measured too, from its own 3D prediction (the bore's depth and image
+  // size differ), and the face is decided by the features that tell the two apart: those the
+  // part turned over puts where the other face has none. Holes on a circle sit in the same
+  // place either way; the hub's bore does not. Only the face that uses such a feature, and
+  // whose rival uses none, is the part's: else either could be, and it is not guessed.
+  if (const auto turn = turned_over(part_.part); turn && first_ok) {
+    FaceFit none;
+    none.pose.status = vision::PoseStatus::too_few_features;
+    auto other = refine(std::move(none), chosen.pose.in_camera * *turn,
+                        std::max(1, options_.refinement_passes));
+    const auto& fs = part_.part.features;
+    const auto tells_apart = [&](const vision::ObjectPose& pose) {
+      if (pose.status != vision::PoseStatus::ok) return false;
+      return std::any_of(pose.features_used.begin(), pose.features_used.end(), [&](const auto& id) {
+        const auto f =
+            std::find_if(fs.begin(), fs.end(), [&](const sim::Feature& g) { return g.id == id; });
+        const bool top = f->normal.z() > 0;
+        const Eigen::Vector3d turned = (top ? turn->inverse() : *turn) * f->position;
+        return std::none_of(fs.begin(), fs.end(), [&](const sim::Feature& g) {
+          return (g.normal.z() > 0) != top && (g.position - turned).norm() < kSamePlace;
+        });
+      });
+    };
+    const bool this_face = tells_apart(chosen.pose);
+    const bool other_face = tells_apart(other.pose);
+    if (other_face && !this_face) {
+      chosen = std::move(other);
+    } else if (this_face == other_face) {
+      ambiguity = "face ambiguous: the top face fits with " +
+                  std::to_string(chosen.pose.features_used.size()) + " features, the bottom with " +
+                  (other.pose.status == vision::PoseStatus::ok
+                       ? std::to_string(other.pose.features_used.size())
+                       : std::string("none")) +
+                  ", and " + (this_face ? "both use" : "neither uses") +
+                  " a feature that tells them apart";
+    }
   }
+  auto& best_measured = chosen.measured;
+  best = std::move(chosen.pose);
   out.features = detail::results(best_measured);
   out.distance_residual = best.max_distance_error;
-  out.ok = best.status == vision::PoseStatus::ok;
-  out.reason = failure_reason(best);
+  out.ok = best.status == vision::PoseStatus::ok && ambiguity.empty();
+  out.reason = ambiguity.empty() ? failure_reason(best) : ambiguity;
   out.object = std::move(best);
   return finish();
 }

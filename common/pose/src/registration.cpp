@@ -22,9 +22,12 @@ constexpr double kDeg = std::numbers::pi / 180;
 Eigen::Vector3d face_centre(const sim::Part& part) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   double best_z = 0;
-  std::size_t best_count = 0;
+  std::size_t best_count = 0, top = 0;
   for (const auto& f : part.features) {
+    // Bottom-face features (normal -z) are not in the view the model is trained on.
+    if (f.normal.z() <= 0.999) continue;
     sum += f.position;
+    ++top;
     std::size_t count = 0;
     for (const auto& g : part.features) {
       count += g.normal.z() > 0.999 && std::abs(g.position.z() - f.position.z()) < 1e-5;
@@ -34,7 +37,7 @@ Eigen::Vector3d face_centre(const sim::Part& part) {
       best_z = f.position.z();
     }
   }
-  sum /= static_cast<double>(std::max<std::size_t>(1, part.features.size()));
+  sum /= static_cast<double>(std::max<std::size_t>(1, top));
   return {sum.x(), sum.y(), best_z};
 }
 
@@ -183,8 +186,11 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
       options.position_step > 0
           ? static_cast<int>(std::ceil(options.position_search / options.position_step))
           : 0;
+  // Of the part flat on the floor only the circles facing up can be seen.
   std::size_t circles = 0;
-  for (const auto& f : part.part.features) circles += f.kind == sim::FeatureKind::circle;
+  for (const auto& f : part.part.features) {
+    circles += f.kind == sim::FeatureKind::circle && f.normal.z() > 0;
+  }
 
   auto scan = options;
   scan.circle.search_margin_px = options.scan_margin_px;

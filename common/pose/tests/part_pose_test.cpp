@@ -171,6 +171,96 @@ TEST_F(PartPoseTest, FineSearchMeetsTheAccuracyTargets) {
   EXPECT_LT(*std::max_element(rotation_deg.begin(), rotation_deg.end()), 0.3);
 }
 
+// A hub lying on its top face, as about half of a pile does.
+Eigen::Isometry3d upside_down(const Cell& c, double x, double y, double turn_deg) {
+  return c.cell().bin.pose * Eigen::Translation3d(x, y, 0.047) *
+         Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(turn_deg * kDeg, Eigen::Vector3d::UnitZ());
+}
+
+// Upside down the hub shows its flange's bottom face, whose holes the top face's fine model
+// matches mirrored; the bore in their plane tells the bottom face from the top. Nearer to the
+// camera by 35 mm, the flange's holes at the far side are cut off by the 640 x 480 image
+// borders more often than an upright part's: a part measured without the bore is no pose, but
+// what is reported is never the mirrored pose (z up).
+TEST_F(PartPoseTest, UpsideDownHubsAreMeasuredWithTheirZDown) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  PartPoseEstimator estimator(cell_->hub(), registration(), models());
+  struct Case {
+    double x, y, turn_deg;
+  };
+  const std::vector<Case> cases = {{-0.08, 0.04, 15},  {0.1, -0.06, 140}, {0.02, 0.09, 260},
+                                   {-0.03, -0.05, 50}, {0.06, 0.02, 200}, {0.0, 0.0, 330}};
+  const Eigen::Vector3d floor_up = cell_->cell().bin.pose.linear().col(2);
+  std::vector<double> position_mm, rotation_deg;
+  std::uint64_t seed = 40;
+  for (const auto& c : cases) {
+    const Eigen::Isometry3d truth = upside_down(*cell_, c.x, c.y, c.turn_deg);
+    const std::vector<Placed> parts = {{&cell_->hub(), truth},
+                                       {&cell_->hub(), on_floor(*cell_, c.x + 0.14, c.y, 70)}};
+    // The detector's hint: back-projected at the floor, 47 mm below the face it sees.
+    const Eigen::Vector3d hint = truth.translation() + Eigen::Vector3d(0.006, -0.004, -0.047);
+    const auto view = cell_->render(cell_->flange_above(hint), parts, ++seed);
+    const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+    std::string problems;
+    for (const auto& f : result.features) {
+      problems += "\n  " + f.id + (f.used ? " used " : ": ") + f.problem +
+                  (f.used ? std::to_string(f.reprojection_residual_px) + " px" : "");
+    }
+    if (!result.ok) {
+      std::cout << "upside down at " << c.x << ", " << c.y << ": " << result.reason << "\n";
+      continue;
+    }
+    position_mm.push_back((result.object.in_base.translation() - truth.translation()).norm() * 1e3);
+    rotation_deg.push_back(rotation_error_deg(truth, result.object.in_base, 5));
+    const double z_up = result.object.in_base.linear().col(2).dot(floor_up);
+    std::cout << "upside down at " << c.x << ", " << c.y << ": " << position_mm.back() << " mm, "
+              << rotation_deg.back() << " deg, part z . floor z " << z_up << ", "
+              << result.object.features_used.size() << " features, " << result.stage_ms << " ms\n";
+    EXPECT_LT(z_up, -0.99) << problems;
+    const auto bore = std::find_if(result.features.begin(), result.features.end(),
+                                   [](const FeatureResult& f) { return f.id == "bore_bottom"; });
+    ASSERT_NE(bore, result.features.end());
+    EXPECT_TRUE(bore->used) << bore->problem;
+  }
+  ASSERT_GE(position_mm.size(), 5U);
+  std::cout << "upside down: " << position_mm.size() << " of " << cases.size()
+            << " measured, median " << median(position_mm) << " mm, " << median(rotation_deg)
+            << " deg\n";
+  // With bore and four or five holes as upright parts; from the bore and two holes alone
+  // (the bore 15 mm from the line through them) the tilt is weak: 2 mm, 5 deg measured.
+  EXPECT_LT(median(position_mm), 1.0);
+  EXPECT_LT(median(rotation_deg), 0.25);
+  EXPECT_LT(*std::max_element(position_mm.begin(), position_mm.end()), 2.5);
+  EXPECT_LT(*std::max_element(rotation_deg.begin(), rotation_deg.end()), 6.0);
+}
+
+// Without the bore both faces show five coplanar holes on a circle: either face fits, and the
+// fine search says so rather than guess (upright or upside down).
+TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguous) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  const auto is_bore = [](const std::string& id) { return id.rfind("bore", 0) == 0; };
+  auto part = cell_->hub().part;
+  std::erase_if(part.features, [&](const sim::Feature& f) { return is_bore(f.id); });
+  auto r = registration();
+  for (auto& m : r.fine_models) {
+    std::erase_if(m.features, [&](const cell::FeatureInModel& f) { return is_bore(f.id); });
+  }
+  PartPoseEstimator estimator(sim::make_part_model(part), r, models());
+  const Eigen::Isometry3d poses[] = {on_floor(*cell_, 0.05, 0.02, 30),
+                                     upside_down(*cell_, -0.04, -0.03, 100)};
+  std::uint64_t seed = 50;
+  for (const auto& truth : poses) {
+    const Eigen::Vector3d floor = cell_->cell().bin.pose.inverse() * truth.translation();
+    const Eigen::Vector3d hint =
+        cell_->cell().bin.pose * Eigen::Vector3d(floor.x() + 0.005, floor.y(), 0);
+    const auto view = cell_->render(cell_->flange_above(hint), {{&cell_->hub(), truth}}, ++seed);
+    const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+    EXPECT_FALSE(result.ok);
+    EXPECT_EQ(result.reason.rfind("face ambiguous", 0), 0U) << result.reason;
+  }
+}
+
 TEST_F(PartPoseTest, MoreModelsFromOtherViewsAndTheOverview) {
   ASSERT_TRUE(fine_->ok) << fine_->reason;
   // Another fine view of the unmoved reference part, 25 mm aside along the image's y.

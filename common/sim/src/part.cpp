@@ -195,19 +195,26 @@ Feature derived_feature(const Map& m, const Part& part) {
   for (const char* key : {"position_mm", "normal", "radius_mm"}) {
     if (m.has(key)) m.required(key).fail("is derived from `from`; give one or the other");
   }
+  // Every derived circle is a through hole: its rim opens into the top face it is cut from
+  // and into the bottom face (z = 0), which a part lying upside down shows.
+  const bool bottom = m.has("face") && m.required("face").as_choice({"top", "bottom"}) == 1;
   Feature f;
+  if (bottom) f.normal = -Eigen::Vector3d::UnitZ();
+  const auto at = [&](double x, double y, double top) {
+    return Eigen::Vector3d(x, y, bottom ? 0.0 : top);
+  };
   if (const auto* disc = std::get_if<SteppedDisc>(&part.shape)) {
     const double top = shape::step_top(*disc, disc->steps.size() - 1);
     if (from.as_choice({"bore", "hole"}) == 0) {
       if (m.has("index")) m.required("index").fail("only for from: hole");
-      f.position = {0, 0, top};
+      f.position = at(0, 0, top);
       f.radius = disc->bore_diameter / 2;
       return f;
     }
     if (!disc->hole_circle) from.fail("the part has no hole_circle");
     const HoleCircle& hc = *disc->hole_circle;
     const Eigen::Vector2d c = shape::hole_centre(hc, index_of(hc.count));
-    f.position = {c.x(), c.y(), shape::step_top(*disc, *shape::hole_step(*disc))};
+    f.position = at(c.x(), c.y(), shape::step_top(*disc, *shape::hole_step(*disc)));
     f.radius = hc.hole_diameter / 2;
     return f;
   }
@@ -215,15 +222,15 @@ Feature derived_feature(const Map& m, const Part& part) {
   const std::size_t which = from.as_choice({"big_eye", "small_eye", "boss"});
   if (which < 2 && m.has("index")) m.required("index").fail("only for from: boss");
   if (which == 0) {
-    f.position = {0, 0, rod.thickness};
+    f.position = at(0, 0, rod.thickness);
     f.radius = rod.big_eye.bore_diameter / 2;
   } else if (which == 1) {
-    f.position = {rod.length, 0, rod.thickness};
+    f.position = at(rod.length, 0, rod.thickness);
     f.radius = rod.small_eye.bore_diameter / 2;
   } else {
     if (rod.bosses.empty()) from.fail("the part has no bosses");
     const Boss& boss = rod.bosses[index_of(rod.bosses.size())];
-    f.position = {boss.centre.x(), boss.centre.y(), rod.thickness};
+    f.position = at(boss.centre.x(), boss.centre.y(), rod.thickness);
     f.radius = boss.hole_diameter / 2;
   }
   return f;
@@ -234,7 +241,7 @@ std::vector<Feature> parse_features(const Value& v, const Part& part) {
   std::set<std::string> ids;
   for (const Value& item : v.as_list()) {
     const Map m =
-        item.as_map({"id", "kind", "from", "index", "position_mm", "normal", "radius_mm"});
+        item.as_map({"id", "kind", "from", "index", "face", "position_mm", "normal", "radius_mm"});
     const Value id = m.required("id");
     const Value kind_value = m.required("kind");
     const auto kind = static_cast<FeatureKind>(kind_value.as_choice({"circle", "pattern"}));
@@ -244,6 +251,7 @@ std::vector<Feature> parse_features(const Value& v, const Part& part) {
       f = derived_feature(m, part);
     } else {
       if (m.has("index")) m.required("index").fail("only with `from`");
+      if (m.has("face")) m.required("face").fail("only with `from`; give the normal instead");
       f.position = numbers(m.required("position_mm"), 3) * mm;
       const Value normal = m.required("normal");
       f.normal = numbers(normal, 3);

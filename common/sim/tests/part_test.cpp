@@ -166,7 +166,7 @@ TEST(Part, GenerationOfTheThreePartsTakesTensOfMilliseconds) {
 TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
   const PartModel hub = make_part_model(load_part(part_path("wheel_hub")));
   const auto& f = hub.part.features;
-  ASSERT_EQ(f.size(), 6u);
+  ASSERT_EQ(f.size(), 12u);
   EXPECT_EQ(f[0].id, "bore");
   EXPECT_EQ(f[0].kind, FeatureKind::circle);
   EXPECT_TRUE(f[0].position.isApprox(Eigen::Vector3d(0, 0, 47 * mm)));
@@ -179,6 +179,17 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
         0, 1e-12);
     EXPECT_TRUE(f[1 + i].normal.isApprox(Eigen::Vector3d::UnitZ()));
     EXPECT_DOUBLE_EQ(f[1 + i].radius, 6.5 * mm);
+  }
+  // The bottom face (upside down): the same circles at z = 0, seen from -z.
+  EXPECT_EQ(f[6].id, "bore_bottom");
+  EXPECT_LT(f[6].position.norm(), 1e-12);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(
+        (f[6 + i].position - Eigen::Vector3d(f[i].position.x(), f[i].position.y(), 0)).norm(), 0,
+        1e-12)
+        << f[6 + i].id;
+    EXPECT_TRUE(f[6 + i].normal.isApprox(-Eigen::Vector3d::UnitZ())) << f[6 + i].id;
+    EXPECT_DOUBLE_EQ(f[6 + i].radius, f[i].radius);
   }
   const Eigen::MatrixXd& d = hub.feature_distances;
   EXPECT_NEAR(d(1, 2), 100 * std::sin(pi / 5) * mm, 1e-12);
@@ -403,7 +414,15 @@ const BadFile bad_files[] = {
      "  - {id: hole_1, kind: circle, from: hole, index: 1}\n"
      "  - {id: hole_2, kind: circle, from: hole, index: 2}\n"
      "  - {id: hole_3, kind: circle, from: hole, index: 3}\n"
-     "  - {id: hole_4, kind: circle, from: hole, index: 4}\n",
+     "  - {id: hole_4, kind: circle, from: hole, index: 4}\n"
+     "  # Upside down the hub shows its flange's bottom face, bore and holes in one\n"
+     "  # plane; the bore tells the faces apart (from the top it is 35 mm above the holes).\n"
+     "  - {id: bore_bottom, kind: circle, from: bore, face: bottom}\n"
+     "  - {id: hole_0_bottom, kind: circle, from: hole, index: 0, face: bottom}\n"
+     "  - {id: hole_1_bottom, kind: circle, from: hole, index: 1, face: bottom}\n"
+     "  - {id: hole_2_bottom, kind: circle, from: hole, index: 2, face: bottom}\n"
+     "  - {id: hole_3_bottom, kind: circle, from: hole, index: 3, face: bottom}\n"
+     "  - {id: hole_4_bottom, kind: circle, from: hole, index: 4, face: bottom}\n",
      "", "features", "non-collinear"},
     {"FeatureOfNothing", "wheel_hub", "from: hole, index: 4", "from: hole, index: 5",
      "features[5].index", "[0, 4]"},
@@ -453,6 +472,29 @@ TEST(Part, MissingOrNoFeaturesAreErrors) {
     } catch (const config::ConfigError& e) {
       EXPECT_EQ(e.key_path(), "features") << e.what();
       EXPECT_NE(e.problem().find(problem), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(Part, FaceIsTopOrBottomAndOnlyForDerivedFeatures) {
+  const std::string text = read_text(part_path("wheel_hub"));
+  const std::pair<std::string, std::string> cases[] = {
+      {"from: bore, face: bottom}", "from: bore, face: side}"},
+      {"{id: hole_0, kind: circle, from: hole, index: 0}",
+       "{id: hole_0, kind: circle, position_mm: [50, 0, 12], normal: [0, 0, 1], radius_mm: 6.5, "
+       "face: top}"}};
+  for (const auto& [good, bad] : cases) {
+    const auto at = text.find(good);
+    ASSERT_NE(at, std::string::npos) << good;
+    testkit::TempDir dir;
+    const auto path =
+        dir.write("bad.yaml", text.substr(0, at) + bad + text.substr(at + good.size()));
+    try {
+      load_part(path);
+      ADD_FAILURE() << "no error for " << bad;
+    } catch (const config::ConfigError& e) {
+      EXPECT_NE(e.key_path().find("face"), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
     }
   }
 }

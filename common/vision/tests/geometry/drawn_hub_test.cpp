@@ -24,8 +24,14 @@ using testing::reference_cell;
 
 const geometry::StereoRig& rig() { return reference_cell().nominal_rig; }
 
+// The hub as drawn here, upright: the features its top face shows (the part file also lists
+// those of its underside, normal -z).
 const sim::Part& hub() {
-  static const sim::Part part = sim::load_part(testing::source_path("config/parts/wheel_hub.yaml"));
+  static const sim::Part part = [] {
+    auto p = sim::load_part(testing::source_path("config/parts/wheel_hub.yaml"));
+    std::erase_if(p.features, [](const sim::Feature& f) { return f.normal.z() < 0; });
+    return p;
+  }();
   return part;
 }
 

@@ -142,7 +142,12 @@ class PartPoseEstimator {
   // where the matches' transforms put the registered offsets (or, when the right match fails,
   // where a PnP pose from the left fits predicts them), triangulated and validated; then
   // `refinement_passes` times fitted again from the pose's predicted ellipses (perspective-
-  // corrected centres). `rig`: the calibrated rig with its hand-eye transform. Bad images
+  // corrected centres). A part whose file declares bottom-face features (`face: bottom`) is
+  // measured as lying either way up: its bottom face's features predicted from the first
+  // pose turned over, and the face whose validated features include one that tells the faces
+  // apart (the hub's bore; not its hole circle) taken, part z pointing down when upside down;
+  // when neither or both do, the reason is "face ambiguous: ...", never a mirrored pose.
+  // `rig`: the calibrated rig with its hand-eye transform. Bad images
   // (empty, not CV_8UC1, not the rig's size) are a reason ("left image: ..."), not an
   // exception; so are a part not found and a feature set that fails validation.
   PartPose estimate(const StereoView& view, const geometry::StereoRig& rig, const PoseHint& hint);
