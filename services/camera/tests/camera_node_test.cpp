@@ -69,8 +69,11 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
       {.program = "binpick-camera", .service = "camera", .version = "t"}, options,
       cell::load_cell_config(testkit::source_dir() + "/config/cell.yaml"), testkit::qos_config());
   ASSERT_EQ(runtime.cell_id(), "cell-1");
+  // Replies within 300 ms: before request() resends (every 500 ms), so that no repeat of a
+  // request still waits in the camera when the next one is asked.
   camera::CameraNode node(
-      runtime, std::make_unique<camera::FilesBackend>(camera::find_stereo_pairs(dir.path())));
+      runtime, std::make_unique<camera::FilesBackend>(camera::find_stereo_pairs(dir.path())),
+      {.state_wait = 300ms});
 
   bus::Participant peer({.domain_id = domain, .name = "peers", .qos = testkit::qos_config()});
   bus::Publisher<msg::RobotState> gateway(peer, bus::topics::robot_state);
@@ -111,6 +114,10 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
   EXPECT_EQ(failed.status, msg::Status::failed);
   EXPECT_NE(failed.reason.find("RobotState"), std::string::npos) << failed.reason;
   EXPECT_EQ(failed.left.width, 0u);
+  // A repeat of request 1 sent meanwhile fails the same way while no state exists; once the
+  // robot state below exists it would take a pair of the replay.
+  std::this_thread::sleep_for(1s);
+  frames.take();
 
   // RobotState is a stream (best effort, as the gateway sends it at its rate): written again
   // with every try, as one sample may be lost.
