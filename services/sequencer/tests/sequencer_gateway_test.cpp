@@ -15,6 +15,7 @@
 #include "binpick/testing/env.hpp"
 #include "binpick/testing/temp_dir.hpp"
 #include "sequencer_node.hpp"
+#include "sequencer_outputs.hpp"
 
 using namespace binpick;
 using namespace std::chrono_literals;
@@ -29,46 +30,25 @@ class FakeVision {
         candidates_(participant_, bus::topics::candidates),
         poses_(participant_, bus::topics::pose_estimate),
         plans_(participant_, bus::topics::grasp_plan),
-        events_in_(participant_, bus::topics::cycle_event,
-                   {.on_data =
-                        [this](const msg::CycleEvent& e) {
-                          const std::lock_guard lock(mutex_);
-                          events_.push_back(e);
-                        }}),
-        records_in_(participant_, bus::topics::pick_record,
-                    {.on_data =
-                         [this](const msg::PickRecord& r) {
-                           const std::lock_guard lock(mutex_);
-                           records_.push_back(r);
-                         }}),
+        outputs_(participant_),
         captures_in_(participant_, bus::topics::capture_request,
                      {.on_data = [this](const msg::CaptureRequest& c) { answer(c); }}) {}
 
   std::optional<msg::CycleEvent> end(std::chrono::milliseconds timeout) {
     const auto until = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < until) {
-      {
-        const std::lock_guard lock(mutex_);
-        for (const auto& e : events_) {
-          if (e.event == "none_pickable" || e.event == "bin_empty" || e.event == "fault" ||
-              e.event == "error") {
-            return e;
-          }
+      for (const auto& e : outputs_.events()) {
+        if (e.event == "none_pickable" || e.event == "bin_empty" || e.event == "fault" ||
+            e.event == "error") {
+          return e;
         }
       }
       std::this_thread::sleep_for(20ms);
     }
     return std::nullopt;
   }
-  std::vector<msg::PickRecord> records() {
-    const std::lock_guard lock(mutex_);
-    return records_;
-  }
-  int count(const std::string& event) {
-    const std::lock_guard lock(mutex_);
-    return static_cast<int>(std::count_if(events_.begin(), events_.end(),
-                                          [&](const auto& e) { return e.event == event; }));
-  }
+  std::vector<msg::PickRecord> records() const { return outputs_.records(); }
+  int count(const std::string& event) const { return outputs_.count(event); }
 
  private:
   void answer(const msg::CaptureRequest& c) {
@@ -118,15 +98,11 @@ class FakeVision {
     plans_.write(plan);
   }
 
-  std::mutex mutex_;
-  std::vector<msg::CycleEvent> events_;
-  std::vector<msg::PickRecord> records_;
   bus::Participant participant_;
   bus::Publisher<msg::Candidates> candidates_;
   bus::Publisher<msg::PoseEstimate> poses_;
   bus::Publisher<msg::GraspPlan> plans_;
-  bus::Subscriber<msg::CycleEvent> events_in_;
-  bus::Subscriber<msg::PickRecord> records_in_;
+  sequencer::testing::SequencerOutputs outputs_;
   bus::Subscriber<msg::CaptureRequest> captures_in_;
 };
 

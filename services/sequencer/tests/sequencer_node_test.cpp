@@ -16,6 +16,7 @@
 #include "binpick/testing/env.hpp"
 #include "binpick/testing/temp_dir.hpp"
 #include "fake_cell.hpp"
+#include "sequencer_outputs.hpp"
 
 using namespace binpick;
 using namespace std::chrono_literals;
@@ -49,18 +50,7 @@ class Peers {
         plans_(participant_, bus::topics::grasp_plan),
         frames_(participant_, bus::topics::stereo_frame),
         controls_(participant_, bus::topics::cell_control),
-        events_in_(participant_, bus::topics::cycle_event,
-                   {.on_data =
-                        [this](const msg::CycleEvent& e) {
-                          const std::lock_guard lock(mutex_);
-                          events_.push_back(e);
-                        }}),
-        records_in_(participant_, bus::topics::pick_record,
-                    {.on_data =
-                         [this](const msg::PickRecord& r) {
-                           const std::lock_guard lock(mutex_);
-                           records_.push_back(r);
-                         }}),
+        outputs_(participant_),
         status_in_(participant_, bus::topics::service_status,
                    {.on_data =
                         [this](const msg::ServiceStatus& s) {
@@ -99,8 +89,7 @@ class Peers {
           controls_.write(c);
           return wait_until(
               [&] {
-                const std::lock_guard lock(mutex_);
-                for (const auto& e : events_) {
+                for (const auto& e : outputs_.events()) {
                   if (e.event == "control" && e.header.request_id == c.header.request_id) {
                     answer = e.detail;
                     return true;
@@ -114,18 +103,9 @@ class Peers {
     return answer;
   }
   bool saw(const std::string& event, std::chrono::milliseconds timeout = 20s) {
-    return wait_until(
-        [&] {
-          const std::lock_guard lock(mutex_);
-          return std::any_of(events_.begin(), events_.end(),
-                             [&](const msg::CycleEvent& e) { return e.event == event; });
-        },
-        timeout);
+    return wait_until([&] { return outputs_.count(event) > 0; }, timeout);
   }
-  std::vector<msg::PickRecord> records() {
-    const std::lock_guard lock(mutex_);
-    return records_;
-  }
+  std::vector<msg::PickRecord> records() const { return outputs_.records(); }
   std::string status() {
     const std::lock_guard lock(mutex_);
     return status_;
@@ -206,8 +186,6 @@ class Peers {
   FakeCell& cell_;
   std::mutex mutex_;
   std::map<std::uint64_t, Replies> answered_;
-  std::vector<msg::CycleEvent> events_;
-  std::vector<msg::PickRecord> records_;
   std::string status_;
   bool hold_ = false;
   std::vector<msg::RobotCommandResult> held_;
@@ -222,8 +200,7 @@ class Peers {
   bus::Publisher<msg::GraspPlan> plans_;
   bus::Publisher<msg::StereoFrame> frames_;
   bus::Publisher<msg::CellControl> controls_;
-  bus::Subscriber<msg::CycleEvent> events_in_;
-  bus::Subscriber<msg::PickRecord> records_in_;
+  sequencer::testing::SequencerOutputs outputs_;
   bus::Subscriber<msg::ServiceStatus> status_in_;
   bus::Subscriber<msg::RobotCommand> commands_in_;
   bus::Subscriber<msg::CaptureRequest> captures_in_;
