@@ -46,3 +46,7 @@ grasps:
   # Jaws opening inside the bore.
   - {id: bore_inside, position_mm: [0, 0, 37], rpy_deg: [180, 0, 0], opening_mm: 50,
      symmetry: {rotational: 5}}
+  # Upside down, the jaws open inside the bore from the flange's underside (tool z along the
+  # part's z, which then points down).
+  - {id: bore_inside_upside_down, position_mm: [0, 0, 10], rpy_deg: [0, 0, 0], opening_mm: 50,
+     symmetry: {rotational: 5}}

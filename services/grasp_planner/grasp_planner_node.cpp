@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 
 #include "binpick/cell/cell_config.hpp"
@@ -69,9 +70,10 @@ std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
     const cell::PartRegistration registration = cell::read_registration(data, name);
     sim::PartModel model = sim::make_part_model(
         sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
+    const double face_z = sim::taught_face_centre(model.part).z();
     out.push_back({std::make_shared<const sim::PartModel>(taught_model(
                        std::move(model), registration, data.registration_file(name).string())),
-                   registration.reference_pose});
+                   registration.reference_pose, face_z});
   }
   return out;
 }
@@ -80,7 +82,7 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
                                                std::uint32_t target_id,
                                                const std::vector<RegisteredPart>& parts,
                                                const Eigen::Isometry3d& overview_camera,
-                                               const sim::Bin& bin,
+                                               const sim::Bin& bin, double margin,
                                                const std::set<std::uint32_t>& skip) {
   const Eigen::Matrix3d bin_rotation = bin.pose.linear();
   const Eigen::Vector3d up = bin_rotation.col(2);
@@ -107,7 +109,12 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
     pose.linear() =
         bin_rotation *
         Eigen::AngleAxisd(heading + sense * c.angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(pose)});
+    out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(pose), margin});
+    // The overview cannot tell an upright part from one upside down (its underside can show
+    // the same pattern): the part is also placed flipped, its underside at the matched face.
+    const Eigen::Isometry3d flipped = pose * Eigen::Translation3d(0, 0, part->taught_face_z) *
+                                      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
+    out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(flipped), margin});
   }
   return out;
 }
@@ -200,8 +207,9 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
     }
     request.start = robot_->flange_pose;
     if (settings_.others_from_candidates && candidates_) {
-      request.others = rough_neighbours(*candidates_, estimate.candidate_id, parts_,
-                                        overview_camera_, runtime_.cell().bin, planned_);
+      request.others =
+          rough_neighbours(*candidates_, estimate.candidate_id, parts_, overview_camera_,
+                           runtime_.cell().bin, settings_.rough_margin, planned_);
     }
   }
   try {

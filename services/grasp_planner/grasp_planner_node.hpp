@@ -30,6 +30,7 @@ struct NodeSettings {
   grasp::PlannerConfig planner;
   // The other candidates of the latest overview become obstacles at their rough positions.
   bool others_from_candidates = true;
+  double rough_margin = 0.003;        // those rough neighbours grown by this [m]
   std::size_t remembered_plans = 16;  // replies kept for repeated request ids
 };
 
@@ -43,6 +44,7 @@ sim::PartModel taught_model(sim::PartModel model, const cell::PartRegistration& 
 struct RegisteredPart {
   std::shared_ptr<const sim::PartModel> model;
   Eigen::Isometry3d reference_pose = Eigen::Isometry3d::Identity();
+  double taught_face_z = 0;  // height of the taught face in the part frame [m]
 };
 
 // The registered parts named (all registered ones when `parts` is empty), their part files from
@@ -53,17 +55,19 @@ std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
 
 // The other candidates of an overview as the planner's known parts, for planning the one with
 // `target_id`. A candidate's rough position is taken as its part frame's origin, the part
-// lying flat (part z along the bin's z). Its in-image angle turns the reference part about the
-// overview camera's optical axis (the overview model was registered on the reference part, so
-// angle 0 is the reference's orientation); that turn, about the bin's z, is applied to the
-// reference's heading. Candidates of parts the planner does not know, with non-finite numbers,
-// or in `skip` are left out. One near the target's own position is kept, not taken for the
-// target seen twice: in a pile one part can lie right on top of another.
+// lying flat (part z along the bin's z); each candidate is there twice, upright and upside
+// down (its underside where the upright part's taught face would be), each grown by `margin`. Its
+// in-image angle turns the reference part about the overview camera's optical axis (the overview
+// model was registered on the reference part, so angle 0 is the reference's orientation); that
+// turn, about the bin's z, is applied to the reference's heading. Candidates of parts the planner
+// does not know, with non-finite numbers, or in `skip` are left out. One near the target's own
+// position is kept, not taken for the target seen twice: in a pile one part can lie right on top of
+// another.
 std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates,
                                                std::uint32_t target_id,
                                                const std::vector<RegisteredPart>& parts,
                                                const Eigen::Isometry3d& overview_camera,
-                                               const sim::Bin& bin,
+                                               const sim::Bin& bin, double margin,
                                                const std::set<std::uint32_t>& skip = {});
 
 class GraspPlannerNode : public service::Node {

@@ -37,7 +37,9 @@ config/parts/<part>.yaml. A missing or bad file exits with status 2.
 
 The other known parts are the other candidates of the latest overview (binpick/candidates) at
 their rough positions: lying flat with the part origin at the candidate's position, turned by
-the candidate's image angle from the reference part's heading. Those are rough: a neighbour
+the candidate's image angle from the reference part's heading, once upright and once upside
+down, grown by rough_margin_mm (a part leaning on another rises above the flat one). Those are
+rough: a neighbour
 placed some millimetres off may make a tight grasp refuse (collision_part) that would clear the
 real part; without them a grasp may touch a neighbour. Turn them off with
 others_from_candidates: false. Candidates this planner already planned for are left out until
@@ -46,6 +48,7 @@ the next overview (picked, or moved by the try).
 settings file (every key optional; defaults shown):
   parts: []                        # of the registered parts; empty: all registered ones
   others_from_candidates: true
+  rough_margin_mm: 3               # those neighbours grown by this
   clearance_mm: 3                  # every proxy grown by this against every obstacle
   approach_distance_mm: 100        # pre-grasp: back along the approach
   lift_clearance_mm: 50            # the held part's lowest point above the walls' top
@@ -75,7 +78,7 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   grasp_planner::NodeSettings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"parts", "others_from_candidates", "clearance_mm", "approach_distance_mm",
+      {"parts", "others_from_candidates", "rough_margin_mm", "clearance_mm", "approach_distance_mm",
        "lift_clearance_mm", "max_tilt_deg", "steep_tilt_deg", "max_vertical_tilt_deg",
        "border_width_mm", "place", "speeds", "workspace", "max_reach_m", "gripper"});
   if (const auto v = top.optional("parts")) {
@@ -87,6 +90,7 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
     }
   }
   s.others_from_candidates = top.get("others_from_candidates", s.others_from_candidates);
+  s.rough_margin = top.get("rough_margin_mm", s.rough_margin / mm, 0, 100) * mm;
   auto& p = s.planner;
   p.clearance = top.get("clearance_mm", p.clearance / mm, 0.1, 100) * mm;
   p.approach_distance = top.get("approach_distance_mm", p.approach_distance / mm, 1, 1000) * mm;

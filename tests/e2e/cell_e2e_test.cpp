@@ -67,22 +67,13 @@ TEST(CellEndToEnd, FivePartBinEmptied) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto s = nlohmann::json::parse(std::ifstream(json));
   EXPECT_EQ(s["collisions"], 0);
-  const int picked = s["picked"], left = s["left_in_bin"];
-  // Every part is picked or still in the bin, and what is left is reported with its reasons.
-  EXPECT_EQ(picked + left, 5) << s.dump(2);
-  // Upside-down hubs (3 of this pile's 5) are measured upside down (z down) but have no taught
-  // grasp yet: they are left, reported as flipped. The 2 upright ones are picked.
-  EXPECT_EQ(picked, 2) << s.dump(2);
+  // This pile's 5 hubs, 3 of them upside down (taken inside the bore from their underside),
+  // all lie pickable: the bin is emptied.
+  EXPECT_EQ(s["picked"], 5) << s.dump(2);
+  EXPECT_EQ(s["left_in_bin"], 0) << s.dump(2);
+  EXPECT_EQ(s["outcome"], "bin_empty") << s.dump(2);
   EXPECT_LT(s["pose_error_mm"]["median"].get<double>(), 1.0) << s.dump(2);
   EXPECT_LT(s["pose_error_deg"]["median"].get<double>(), 0.5) << s.dump(2);
-  if (left > 0) {
-    EXPECT_EQ(s["outcome"], "none_pickable") << s.dump(2);
-    int reported = 0;
-    for (const auto& [reason, count] : s["not_pickable"].items()) reported += count.get<int>();
-    EXPECT_EQ(reported, left) << s.dump(2);
-  } else {
-    EXPECT_EQ(s["outcome"], "bin_empty") << s.dump(2);
-  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <fcl/narrowphase/distance.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 
@@ -150,12 +151,19 @@ void Obstacles::set_parts(const std::vector<PlacedPart>& parts) {
                      e.parts.size() + boxes.size(),
                      {Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
                       Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity())}};
+    if (!(p.margin >= 0) || !std::isfinite(p.margin)) {
+      throw std::invalid_argument("part " + std::to_string(p.id) + ": margin " +
+                                  std::to_string(p.margin) + " must be finite and >= 0");
+    }
     for (std::size_t i = 0; i < boxes.size(); ++i) {
       const Eigen::Isometry3d pose = p.pose * boxes[i].pose;
+      const Eigen::Vector3d half = boxes[i].half_extents.array() + p.margin;
       e.parts.push_back({{Contact::Kind::part, p.id},
-                         p.shape->shapes_->boxes[i],
+                         p.margin > 0 ? std::make_shared<const fcl::Boxd>(
+                                            2 * half.x(), 2 * half.y(), 2 * half.z())
+                                      : p.shape->shapes_->boxes[i],
                          pose,
-                         bounds(pose, boxes[i].half_extents)});
+                         bounds(pose, half)});
       run.bounds.min = run.bounds.min.cwiseMin(e.parts.back().bounds.min);
       run.bounds.max = run.bounds.max.cwiseMax(e.parts.back().bounds.max);
     }

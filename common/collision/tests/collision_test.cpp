@@ -73,6 +73,20 @@ TEST(Collision, ContactsComeInAFixedOrderAndNameTheObstacle) {
   EXPECT_FALSE(obstacles.contact(above, grown));
   EXPECT_THROW(obstacles.set_parts({{1, nullptr, Eigen::Isometry3d::Identity()}}),
                std::invalid_argument);
+
+  // A part placed only roughly, grown by 11 mm: the box 10 mm above it touches, with no query
+  // margin; the distance to it shrinks by its margin.
+  obstacles.set_parts({{7, shape, Eigen::Isometry3d(Eigen::Translation3d(0.7, 0.0, 0.0)), 0.011}});
+  c = obstacles.contact(above, {});
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->text("forearm"), "forearm touches part 7");
+  obstacles.set_parts({{7, shape, Eigen::Isometry3d(Eigen::Translation3d(0.7, 0.0, 0.0)), 0.004}});
+  Obstacles::Query parts_only;
+  parts_only.bin = false;
+  EXPECT_FALSE(obstacles.contact(above, parts_only));
+  EXPECT_NEAR(obstacles.distance(above, parts_only, 0.1), 0.006, 1e-6);
+  EXPECT_THROW(obstacles.set_parts({{1, shape, Eigen::Isometry3d::Identity(), -0.001}}),
+               std::invalid_argument);
 }
 
 TEST(Collision, DistanceIsTheGapToTheNearestObstacle) {

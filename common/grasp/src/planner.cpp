@@ -213,7 +213,11 @@ Plan Planner::plan(const Request& request) const {
     const KnownPart& k = request.others[i];
     const std::string what = "others[" + std::to_string(i) + "]";
     if (k.id < 0) throw std::invalid_argument(what + ": part id " + std::to_string(k.id) + " < 0");
-    placed.push_back({k.id, find(k.part, what).shape, checked_pose(k.pose, what + " pose")});
+    if (!(k.margin >= 0) || !std::isfinite(k.margin)) {
+      throw std::invalid_argument(what + format(": margin %g m must be finite and >= 0", k.margin));
+    }
+    placed.push_back(
+        {k.id, find(k.part, what).shape, checked_pose(k.pose, what + " pose"), k.margin});
   }
   std::optional<Eigen::Isometry3d> start;
   if (request.start) start = checked_pose(*request.start, "start pose");

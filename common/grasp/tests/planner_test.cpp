@@ -262,7 +262,10 @@ TEST_F(PlannerTest, HubStandingSteeplyAtTheWallIsRefusedOnEdge) {
   EXPECT_EQ(plan.reason.rfind("on_edge: ", 0), 0u) << plan.reason;
   EXPECT_NE(plan.reason.find("55 deg"), std::string::npos) << plan.reason;
   for (const auto& a : plan.attempts) {
-    EXPECT_TRUE(a.refusal == Refusal::on_edge || a.refusal == Refusal::no_grasp) << a.detail;
+    // The grasp taught for the underside would come from below.
+    const bool underside =
+        (*hub_)->part.grasps[static_cast<std::size_t>(a.grasp)].id == "bore_inside_upside_down";
+    EXPECT_EQ(a.refusal, underside ? Refusal::flipped : Refusal::on_edge) << a.detail;
   }
   EXPECT_EQ(to_message(plan).status, msg::Status::failed);
   // Tilted 45 degrees in the middle of the bin, away from the walls: the border rule does not
@@ -274,53 +277,50 @@ TEST_F(PlannerTest, HubStandingSteeplyAtTheWallIsRefusedOnEdge) {
   EXPECT_NEAR(middle.criteria.tilt, 45 * deg, 1e-9);
 }
 
-// Upside down, the hub's taught grasps from above its top face would come from below; one
-// taught for its bottom face (jaws inside the bore, along part +z) is planned instead. Not in
-// wheel_hub.yaml yet: the grasp planner service models neighbours from their candidates as
-// upright hubs, which leaves an upside-down neighbour's flange out of the collision check.
+// Upside down, the hub's taught grasps from above its top face would come from below; the one
+// taught for its bottom face (jaws inside the bore, along part +z) is planned instead.
 TEST_F(PlannerTest, UpsideDownHubIsTakenInsideTheBoreFromItsBottomFace) {
-  sim::PartModel hub = **hub_;
-  sim::Grasp bottom;
-  bottom.id = "bore_inside_upside_down";
-  bottom.pose = at(0, 0, 10 * mm);  // 10 mm into the bore, tool z along part +z
-  bottom.opening = 50 * mm;
-  bottom.rotational_symmetry = 5;
-  hub.part.grasps.push_back(bottom);
-  const Planner p(bin(), {std::make_shared<const sim::PartModel>(hub), *rod_, *disc_});
+  const sim::PartModel& hub = **hub_;
   Request r;
   r.part = "wheel_hub";
   r.pose = in_bin(at(0.02, -0.01, 0.047) * rx(pi) * rz(20 * deg));  // top face on the floor
-  const Plan plan = p.plan(r);
+  const Plan plan = planner().plan(r);
   ASSERT_TRUE(plan.ok()) << plan.reason;
   EXPECT_EQ(hub.part.grasps[static_cast<std::size_t>(plan.grasp)].id, "bore_inside_upside_down");
   EXPECT_LT(plan.criteria.tilt, 1e-9);
   // The TCP 10 mm into the bore from the face on top, 37 mm above the floor, on the axis.
   const Eigen::Vector3d tcp =
       bin().pose.inverse() *
-      (plan.waypoints[1].flange * p.config().gripper.tool_offset).translation();
+      (plan.waypoints[1].flange * planner().config().gripper.tool_offset).translation();
   EXPECT_LT((tcp - Eigen::Vector3d(0.02, -0.01, 0.037)).norm(), 1e-9);
   EXPECT_NEAR(plan.waypoints[0].gripper_opening, 0.05, 1e-12);
   EXPECT_FALSE(monitor_contact(plan, r)) << *monitor_contact(plan, r);
 
   // Upright, that grasp would come from below and the top face's grasps win as before.
   r.pose = in_bin(at(0.02, -0.01, 0) * rz(20 * deg));
-  const Plan upright = p.plan(r);
+  const Plan upright = planner().plan(r);
   ASSERT_TRUE(upright.ok()) << upright.reason;
   EXPECT_NE(hub.part.grasps[static_cast<std::size_t>(upright.grasp)].id, "bore_inside_upside_down");
 }
 
-TEST_F(PlannerTest, UpsideDownHubIsRefusedAsFlipped) {
+// A part without a grasp taught for its underside (here the hub without its bottom-face one).
+TEST_F(PlannerTest, UpsideDownPartWithoutAnUndersideGraspIsRefusedAsFlipped) {
+  sim::PartModel top_only = **hub_;
+  std::erase_if(top_only.part.grasps,
+                [](const sim::Grasp& g) { return g.id == "bore_inside_upside_down"; });
+  ASSERT_EQ(top_only.part.grasps.size(), (*hub_)->part.grasps.size() - 1);
+  const Planner p(bin(), {std::make_shared<const sim::PartModel>(top_only)});
   Request r;
   r.part = "wheel_hub";
   r.pose = in_bin(at(0, 0, 0.047) * rx(pi));  // hub's top face on the floor
-  const Plan plan = planner().plan(r);
+  const Plan plan = p.plan(r);
   ASSERT_FALSE(plan.ok());
   EXPECT_EQ(plan.refusal, Refusal::flipped) << plan.reason;
   EXPECT_NE(plan.reason.find("from below"), std::string::npos) << plan.reason;
   EXPECT_TRUE(plan.waypoints.empty());
   // Lying on its side (75 degrees): beyond max_tilt (60), not flipped.
   r.pose = in_bin(at(0, 0, 0.065) * ry(75 * deg));
-  EXPECT_EQ(planner().plan(r).refusal, Refusal::too_steep);
+  EXPECT_EQ(p.plan(r).refusal, Refusal::too_steep);
 }
 
 // A connecting rod lies across the hub's flange on one side: the jaws must go the other way.
@@ -434,6 +434,9 @@ TEST_F(PlannerTest, BadInputIsAnErrorThatSaysWhatWasWrong) {
   q = r;
   q.others.push_back({-4, "wheel_hub", r.pose});
   EXPECT_NE(message(q).find("others[0]: part id -4"), std::string::npos) << message(q);
+  q = r;
+  q.others.push_back({4, "wheel_hub", r.pose, std::nan("")});
+  EXPECT_NE(message(q).find("others[0]: margin nan m"), std::string::npos) << message(q);
   q = r;
   q.start = msg::Pose{{0, 0, 0}, {0, 0, 0, 0}};
   EXPECT_NE(message(q).find("start pose: quaternion"), std::string::npos) << message(q);

@@ -264,6 +264,28 @@ double max_feature_offset_from_line(const std::vector<Feature>& features) {
   return best;
 }
 
+Eigen::Vector3d taught_face_centre(const Part& part) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double best_z = 0;
+  std::size_t best_count = 0, top = 0;
+  const auto on_top = [](const Feature& f) { return f.normal.z() > 0.999; };
+  for (const Feature& f : part.features) {
+    if (!on_top(f)) continue;
+    sum += f.position;
+    ++top;
+    std::size_t count = 0;
+    for (const Feature& g : part.features) {
+      count += on_top(g) && std::abs(g.position.z() - f.position.z()) < 1e-5;
+    }
+    if (count > best_count) {
+      best_count = count;
+      best_z = f.position.z();
+    }
+  }
+  sum /= static_cast<double>(std::max<std::size_t>(1, top));
+  return {sum.x(), sum.y(), best_z};
+}
+
 PartModel make_part_model(Part part) {
   PartModel model;
   model.mesh = make_mesh(part);

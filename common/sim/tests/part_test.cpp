@@ -198,13 +198,19 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
 
   EXPECT_NEAR(hub.mass.mass, 7850 * wheel_hub_mm3() * 1e-9, 0.005 * hub.mass.mass);
   EXPECT_NEAR(hub.mass.centre_of_mass.head<2>().norm(), 0, 1e-6);
-  ASSERT_EQ(hub.part.grasps.size(), 2u);
+  ASSERT_EQ(hub.part.grasps.size(), 3u);
   EXPECT_EQ(hub.part.grasps[0].rotational_symmetry, 5);
   EXPECT_DOUBLE_EQ(hub.part.grasps[0].opening, 80 * mm);
   EXPECT_TRUE(hub.part.grasps[0].pose.translation().isApprox(Eigen::Vector3d(0, 0, 32 * mm)));
   // Approach from above: the tool's z points down the part's axis.
   EXPECT_TRUE((hub.part.grasps[0].pose.linear() * Eigen::Vector3d::UnitZ())
                   .isApprox(-Eigen::Vector3d::UnitZ()));
+  // The underside's grasp: tool z along the part's z, from the bottom face into the bore.
+  EXPECT_EQ(hub.part.grasps[2].id, "bore_inside_upside_down");
+  EXPECT_TRUE(hub.part.grasps[2].pose.isApprox(
+      Eigen::Isometry3d(Eigen::Translation3d(0, 0, 10 * mm)), 1e-12));
+  // The taught face is the flange's top, where the hole circle is.
+  EXPECT_TRUE(sim::taught_face_centre(hub.part).isApprox(Eigen::Vector3d(0, 0, 12 * mm), 1e-12));
 }
 
 TEST(Part, BrakeDiscHolesOpenOnTheHat) {

@@ -66,7 +66,7 @@ TEST(TaughtModel, TheRegisteredGraspInThePartFrameReplacesThePartFilesGrasps) {
   use_source_config();
   const auto file =
       sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml")));
-  ASSERT_EQ(file.part.grasps.size(), 2u);
+  ASSERT_EQ(file.part.grasps.size(), 3u);
   const auto model = grasp_planner::taught_model(file, hub_registration(), "reg.yaml");
   ASSERT_EQ(model.part.grasps.size(), 1u);
   const auto& g = model.part.grasps[0];
@@ -139,36 +139,48 @@ TEST(RoughNeighbours, OtherCandidatesLieFlatTurnedByTheirImageAngleFromTheRefere
   const auto cell = reference_cell();
   const auto model = std::make_shared<const sim::PartModel>(
       sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml"))));
-  const std::vector<grasp_planner::RegisteredPart> parts{{model, hub_reference}};
+  const std::vector<grasp_planner::RegisteredPart> parts{{model, hub_reference, 0.012}};
   msg::Candidates cs;
   cs.items = {candidate(1, {0.60, 0.05, 0.02}, 0.3), candidate(2, {0.70, -0.05, 0.01}, -0.5),
               candidate(3, {0.65, 0.0, 0.0}, 0.0, "brake_disc"),
               candidate(4, {std::nan(""), 0, 0}, 0), candidate(5, {0.5, 0.1, 0.0}, 1.0)};
   const auto overview = cell::overview_camera_pose(cell);
-  const auto others = grasp_planner::rough_neighbours(cs, 2, parts, overview, cell.bin, {5});
-  // 2 is the target, 3 a part this planner does not know, 4 not finite, 5 skipped.
-  ASSERT_EQ(others.size(), 1u);
-  EXPECT_EQ(others[0].id, 1);
-  EXPECT_EQ(others[0].part, "wheel_hub");
+  const auto others = grasp_planner::rough_neighbours(cs, 2, parts, overview, cell.bin, 0.005, {5});
+  // 2 is the target, 3 a part this planner does not know, 4 not finite, 5 skipped; 1 is
+  // there upright and upside down.
+  ASSERT_EQ(others.size(), 2u);
+  for (const auto& other : others) {
+    EXPECT_EQ(other.id, 1);
+    EXPECT_EQ(other.part, "wheel_hub");
+  }
   const Eigen::Isometry3d pose = geometry::from_msg(others[0].pose);
   EXPECT_TRUE(pose.translation().isApprox(Eigen::Vector3d(0.60, 0.05, 0.02), 1e-12));
   EXPECT_NEAR(pose.linear().col(2).dot(Eigen::Vector3d::UnitZ()), 1, 1e-12) << "lying flat";
   // The overview camera looks down: a positive image angle (image x towards y, about the
   // camera's z) turns the part clockwise seen from above, from the reference's heading 0.4.
   EXPECT_NEAR(std::atan2(pose.linear()(1, 0), pose.linear()(0, 0)), 0.4 - 0.3, 1e-12);
+  // Upside down, its underside at the taught face (12 mm up), the heading kept.
+  const Eigen::Isometry3d flipped = geometry::from_msg(others[1].pose);
+  EXPECT_TRUE(flipped.translation().isApprox(Eigen::Vector3d(0.60, 0.05, 0.032), 1e-12));
+  EXPECT_NEAR(flipped.linear().col(2).dot(Eigen::Vector3d::UnitZ()), -1, 1e-12);
+  EXPECT_NEAR(std::atan2(flipped.linear()(1, 0), flipped.linear()(0, 0)), 0.4 - 0.3, 1e-12);
 }
 
 // What rough neighbours cost: settled piles of 20 hubs (the sim's Bullet), every part planned
 // at its true pose with the other parts (a) at their true poses, (b) as an overview's candidates
-// would put them: lying flat, the heading within 3 degrees, the part origin within 5 mm
-// sideways, (b1) at its true height or (b2) at a depth along the overview camera's ray within
-// 3 % (binpick-detector's depth is the match scale's: "a few per cent"), (c) not at all.
+// would put them: lying flat, the heading within 3 degrees, the position within 5 mm sideways
+// of the visible face's centre lowered by the taught face's height (the part origin of an
+// upright part; the overview model's registered distance is the part origin's), (b1) at that
+// height or (b2) at a depth along the overview camera's ray within 3 % (binpick-detector's
+// depth is the match scale's: "a few per cent"), (c) not at all.
 TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes) {
   use_source_config();
   const auto cell = reference_cell();
   const auto hub = std::make_shared<const sim::PartModel>(
       sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml"))));
-  const std::vector<grasp_planner::RegisteredPart> parts{{hub, Eigen::Isometry3d::Identity()}};
+  const double face_z = sim::taught_face_centre(hub->part).z();
+  const std::vector<grasp_planner::RegisteredPart> parts{
+      {hub, Eigen::Isometry3d::Identity(), face_z}};
   const grasp::Planner planner(cell.bin, {hub});
   const auto overview = cell::overview_camera_pose(cell);
   sim::Random random(7);
@@ -189,8 +201,11 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
       const Eigen::Vector3d x = p.pose.linear().col(0);
       // The image angle that maps back to the part's heading (camera looking down).
       const double angle = -std::atan2(x.y(), x.x()) + random.uniform(-3, 3) * deg;
+      const bool upright = p.pose.linear()(2, 2) > 0;
+      const Eigen::Vector3d face =
+          upright ? Eigen::Vector3d(p.pose * Eigen::Vector3d(0, 0, face_z)) : p.pose.translation();
       const Eigen::Vector3d position =
-          p.pose.translation() +
+          face - Eigen::Vector3d(0, 0, face_z) +
           Eigen::Vector3d(random.uniform(-5, 5), random.uniform(-5, 5), 0) * 1e-3;
       const auto id = static_cast<std::uint32_t>(p.id);
       at_height.items.push_back(candidate(id, position, angle));
@@ -210,7 +225,8 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
         if (other.id != target.id)
           r.others.push_back({other.id, "wheel_hub", geometry::to_msg(other.pose)});
       }
-      const bool exact = planner.plan(r).ok();
+      const grasp::Plan exact_plan = planner.plan(r);
+      const bool exact = exact_plan.ok();
       exact_count.refused += !exact;
       const auto tally = [&](Count& count, std::vector<grasp::KnownPart> others, const char* what) {
         r.others = std::move(others);
@@ -221,12 +237,17 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
           std::printf("  %s refuse: %s\n", what, plan.reason.c_str());
         }
         count.unsafe += !exact && plan.ok();
+        if (!exact && plan.ok()) {
+          std::printf("  %s unsafe: target %d up %.2f: plans %s; true: %s\n", what, target.id,
+                      target.pose.linear()(2, 2), plan.reason.c_str(), exact_plan.reason.c_str());
+        }
       };
       const auto rough = [&](const msg::Candidates& c) {
         return grasp_planner::rough_neighbours(c, static_cast<std::uint32_t>(target.id), parts,
-                                               overview, cell.bin);
+                                               overview, cell.bin,
+                                               grasp_planner::NodeSettings{}.rough_margin);
       };
-      ASSERT_EQ(rough(at_height).size(), pile.parts.size() - 1);
+      ASSERT_EQ(rough(at_height).size(), 2 * (pile.parts.size() - 1));
       tally(height_known, rough(at_height), "rough neighbours at their height");
       tally(depth_rough, rough(at_depth), "rough neighbours at a rough depth");
       tally(none, {}, "no neighbours");
@@ -246,8 +267,11 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
   }
   EXPECT_EQ(none.lost, 0) << "no neighbour cannot refuse more";
   EXPECT_LE(height_known.lost, parts_planned / 10);
-  EXPECT_LE(depth_rough.lost, parts_planned / 10);
+  // A rough depth puts each neighbour's two placements (upright and upside down) some
+  // centimetres off: the price of not knowing its face, paid in refusals, not in contacts.
+  EXPECT_LE(depth_rough.lost, parts_planned / 6);
   EXPECT_EQ(height_known.unsafe, 0);
+  EXPECT_EQ(depth_rough.unsafe, 0);
 }
 
 // Grasp planner nodes (grasp-planner-1, -2, ... with these settings) on their own domain with

@@ -78,6 +78,7 @@ struct PlacedPart {
   int id = 0;
   std::shared_ptr<const PartShape> shape;
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // part frame in the base frame
+  double margin = 0;  // every box grown by this [m]: a part whose pose is only roughly known
 };
 
 // The bin's floor and four walls and the parts in it, in the robot base frame.

@@ -84,6 +84,7 @@ struct KnownPart {
   int id = 0;  // >= 0; shown in refusals ("jaw touches part 3")
   std::string part;
   msg::Pose pose;
+  double margin = 0;  // the part grown by this [m], for a pose known only roughly
 };
 
 struct Request {
