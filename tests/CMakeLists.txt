@@ -8,3 +8,4 @@ binpick_add_library(binpick_test_support
 
 add_subdirectory(bus)
 add_subdirectory(e2e)
+add_subdirectory(deploy)

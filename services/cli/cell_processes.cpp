@@ -2,6 +2,8 @@
 
 #include <signal.h>
 
+#include <cstdlib>
+#include <sstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -19,6 +21,23 @@ std::filesystem::path cell_executable(const std::string& name) {
                              "): build it for this flavour");
   }
   return path;
+}
+
+Command in_network_namespace(const std::string& netns, const Command& command) {
+  std::filesystem::path ip;
+  const char* path = std::getenv("PATH");
+  std::istringstream dirs(path ? path : "/usr/sbin:/usr/bin:/sbin:/bin");
+  for (std::string dir; ip.empty() && std::getline(dirs, dir, ':');) {
+    std::error_code ec;
+    if (const auto candidate = std::filesystem::path(dir) / "ip";
+        std::filesystem::is_regular_file(candidate, ec)) {
+      ip = candidate;
+    }
+  }
+  if (ip.empty()) throw std::runtime_error("ip (iproute2) is not on PATH: it runs --netns");
+  Command wrapped{ip.string(), {"netns", "exec", netns, command.path}};
+  wrapped.args.insert(wrapped.args.end(), command.args.begin(), command.args.end());
+  return wrapped;
 }
 
 CellProcess::CellProcess(std::string name, const std::vector<std::string>& args)

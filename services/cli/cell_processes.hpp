@@ -18,6 +18,18 @@ namespace binpick::cli {
 // build/<vendor>/bin/<name>: the directory of the running binpick.
 std::filesystem::path cell_executable(const std::string& name);
 
+// A command line: the executable's path and its arguments.
+struct Command {
+  std::string path;
+  std::vector<std::string> args;
+};
+
+// `command` run inside the network namespace `netns` by `ip netns exec`, which execs it: the
+// pid stays the command's, so a supervisor's signals reach it. A cell spread over several
+// hosts is tested on one machine this way, a namespace per host (root only). Throws
+// std::runtime_error when `ip` is not on PATH.
+Command in_network_namespace(const std::string& netns, const Command& command);
+
 // One child process, named for messages. Its stdout is read only by wait_for_prefix (the
 // cell's executables print nothing else there); stderr is this process's.
 class CellProcess {

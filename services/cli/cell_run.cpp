@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -30,6 +31,7 @@
 #include "binpick/scenes/pose_error.hpp"
 #include "binpick/scenes/scenes.hpp"
 #include "binpick/sim/part.hpp"
+#include "cell_processes.hpp"
 
 namespace binpick::cli {
 namespace {
@@ -163,7 +165,30 @@ struct Summary {
   std::vector<double> error_mm, error_deg, detect_ms, pose_ms, grasp_ms, cycle_s;
   std::string outcome;
   std::string detail;
+  nlohmann::json picks = nlohmann::json::array();  // a record per pick, in pick order
 };
+
+// One pick of the summary's "picks": times in seconds from the run's first pick start.
+nlohmann::json pick_json(const PickLine& line, std::int64_t run_start_ns) {
+  const auto& r = line.record;
+  nlohmann::json j = {{"pick_id", r.pick_id},
+                      {"part", r.part},
+                      {"ok", r.status == msg::Status::ok},
+                      {"reason", r.reason},
+                      {"attempts", r.attempts},
+                      {"started_s", static_cast<double>(r.started_ns - run_start_ns) * 1e-9},
+                      {"finished_s", static_cast<double>(r.finished_ns - run_start_ns) * 1e-9}};
+  if (r.status != msg::Status::ok) return j;
+  j.update({{"candidate_id", r.candidate_id},
+            {"candidate_score", r.candidate_score},
+            {"grasp", r.grasp},
+            {"stage_ms", {{"detect", r.detect_ms}, {"pose", r.pose_ms}, {"grasp", r.grasp_ms}}}});
+  if (line.error) {
+    j["pose_error_mm"] = line.error->position * 1e3;
+    j["pose_error_deg"] = line.error->angle * rad_to_deg;
+  }
+  return j;
+}
 
 // The summary: {"parts", "picked", "not_pickable": {reason: count}, "attempts",
 // "failures": {reason: count}, "collisions", "pose_error_mm": {"median", "max"},
@@ -185,7 +210,8 @@ void write_json(const std::string& path, const Summary& s) {
       {"cycle_s", {{"median", median(s.cycle_s)}}},
       {"left_in_bin", s.left_in_bin},
       {"outcome", s.outcome},
-      {"detail", s.detail}};
+      {"detail", s.detail},
+      {"picks", s.picks}};
   std::ofstream out(path);
   out << j.dump(2) << "\n";
   if (!out) throw std::runtime_error(path + ": cannot write the JSON summary");
@@ -279,9 +305,14 @@ int run(const CellRunOptions& o) {
     const auto it = o.flavours.find(service);
     const auto flavour =
         it == o.flavours.end() ? std::string(bus::Participant::vendor()) : it->second;
+    Command command{executable(service, flavour).string(),
+                    service_args(service, o, cell, cell_path, data, sim_port)};
+    if (const auto ns = o.netns.find(service); ns != o.netns.end()) {
+      command = in_network_namespace(ns->second, command);
+    }
     programs.push_back({.name = service,
-                        .path = executable(service, flavour).string(),
-                        .args = service_args(service, o, cell, cell_path, data, sim_port),
+                        .path = command.path,
+                        .args = command.args,
                         .log_file = (logs / (service + ".log")).string()});
   }
 
@@ -371,10 +402,15 @@ int run(const CellRunOptions& o) {
   Summary s;
   s.parts = o.parts;
   const std::lock_guard lock(seen.mutex);
+  std::int64_t run_start_ns = std::numeric_limits<std::int64_t>::max();
+  for (const auto& [id, line] : seen.picks) {
+    run_start_ns = std::min(run_start_ns, line.record.started_ns);
+  }
   for (const auto& [id, line] : seen.picks) {
     if (std::find(seen.printed.begin(), seen.printed.end(), id) == seen.printed.end()) {
       print_pick(line);
     }
+    s.picks.push_back(pick_json(line, run_start_ns));
     const auto& r = line.record;
     s.attempts += static_cast<int>(r.attempts);
     if (r.status != msg::Status::ok) {
@@ -396,8 +432,17 @@ int run(const CellRunOptions& o) {
   s.outcome = seen.end ? seen.end->event : stop_cause;
   s.detail = seen.end ? seen.end->detail : stop_cause;
   if (s.outcome == "none_pickable") s.not_pickable = reason_counts(s.detail);
+  // The sequencer reports the parts it saw (none for "bin empty": no candidate); the sim
+  // knows how many more are left.
+  int reported = 0;
+  for (const auto& [reason, count] : s.not_pickable) reported += count;
+  if (s.left_in_bin > reported) s.not_pickable["not_detected"] = s.left_in_bin - reported;
 
-  std::cout << "\n" << s.outcome << ": " << s.detail << "\n";
+  std::cout << "\n" << s.outcome << ": " << s.detail;
+  if (const auto it = s.not_pickable.find("not_detected"); it != s.not_pickable.end()) {
+    std::cout << "; " << it->second << " more the detector did not find";
+  }
+  std::cout << "\n";
   std::cout << "picked " << s.picked << " of " << s.parts;
   if (s.left_in_bin >= 0) std::cout << " (" << s.left_in_bin << " left in the bin)";
   std::cout << ", " << s.attempts << " views, " << s.collisions << " collisions\n";
@@ -419,6 +464,27 @@ int run(const CellRunOptions& o) {
   return finished && s.collisions == 0 ? 0 : 1;
 }
 
+// The value of --flavour or --netns, "S=V,S=V,...": service -> value (empty without '=').
+std::map<std::string, std::string> service_values(config::ArgReader& args) {
+  const auto option = args.option();
+  std::map<std::string, std::string> values;
+  std::istringstream items(args.value());
+  std::string item;
+  while (std::getline(items, item, ',')) {
+    const auto eq = item.find('=');
+    const auto service = item.substr(0, eq);
+    if (std::find(services.begin(), services.end(), service) == services.end()) {
+      args.fail(std::string(option)
+                    .append(": unknown service '")
+                    .append(service)
+                    .append("' (sim, robot-gateway, camera, detector, pose-estimator, "
+                            "grasp-planner, sequencer)"));
+    }
+    values[service] = eq == std::string::npos ? "" : item.substr(eq + 1);
+  }
+  return values;
+}
+
 }  // namespace
 
 int run_cell_run(const CellRunOptions& options) {
@@ -436,53 +502,53 @@ int run_cell_run(const CellRunOptions& options) {
   return 2;
 }
 
+bool read_cell_run_option(config::ArgReader& args, CellRunOptions& o) {
+  if (args.is("--config") || args.is("--cell")) {
+    o.cell_path = args.value();
+  } else if (args.is("--data")) {
+    o.data_folder = args.value();
+  } else if (args.is("--part")) {
+    o.part = args.value();
+  } else if (args.is("--parts")) {
+    o.parts = static_cast<int>(args.integer(1, 200));
+  } else if (args.is("--seed")) {
+    o.seed = static_cast<std::uint64_t>(args.integer(0, INT64_MAX));
+  } else if (args.is("--time-scale")) {
+    o.time_scale = args.number(0.001, 1000);
+  } else if (args.is("--domain")) {
+    o.domain = static_cast<int>(args.integer(0, 232));
+  } else if (args.is("--json")) {
+    o.json_path = args.value();
+  } else if (args.is("--timeout")) {
+    o.timeout_s = args.number(1, 7 * 24 * 3600);
+  } else if (args.is("--log-level")) {
+    o.log_level = args.value();
+    if (o.log_level != "debug" && o.log_level != "info" && o.log_level != "warn" &&
+        o.log_level != "error") {
+      args.fail("--log-level: expected debug, info, warn or error");
+    }
+  } else if (args.is("--flavour")) {
+    o.flavours = service_values(args);
+    for (const auto& [service, flavour] : o.flavours) {
+      if (flavour != "fastdds" && flavour != "cyclonedds") {
+        args.fail("--flavour: expected " + service + "=fastdds or " + service + "=cyclonedds");
+      }
+    }
+  } else if (args.is("--netns")) {
+    o.netns = service_values(args);
+    for (const auto& [service, ns] : o.netns) {
+      if (ns.empty()) args.fail("--netns: expected " + service + "=NAMESPACE");
+    }
+  } else {
+    return false;
+  }
+  return true;
+}
+
 int cell_run(config::ArgReader args) {
   CellRunOptions o;
   while (args.next()) {
-    if (args.is("--config") || args.is("--cell")) {
-      o.cell_path = args.value();
-    } else if (args.is("--data")) {
-      o.data_folder = args.value();
-    } else if (args.is("--part")) {
-      o.part = args.value();
-    } else if (args.is("--parts")) {
-      o.parts = static_cast<int>(args.integer(1, 200));
-    } else if (args.is("--seed")) {
-      o.seed = static_cast<std::uint64_t>(args.integer(0, INT64_MAX));
-    } else if (args.is("--time-scale")) {
-      o.time_scale = args.number(0.001, 1000);
-    } else if (args.is("--domain")) {
-      o.domain = static_cast<int>(args.integer(0, 232));
-    } else if (args.is("--json")) {
-      o.json_path = args.value();
-    } else if (args.is("--timeout")) {
-      o.timeout_s = args.number(1, 7 * 24 * 3600);
-    } else if (args.is("--log-level")) {
-      o.log_level = args.value();
-      if (o.log_level != "debug" && o.log_level != "info" && o.log_level != "warn" &&
-          o.log_level != "error") {
-        args.fail("--log-level: expected debug, info, warn or error");
-      }
-    } else if (args.is("--flavour")) {
-      std::istringstream items(args.value());
-      std::string item;
-      while (std::getline(items, item, ',')) {
-        const auto eq = item.find('=');
-        const auto service = item.substr(0, eq);
-        const auto flavour = eq == std::string::npos ? "" : item.substr(eq + 1);
-        if (std::find(services.begin(), services.end(), service) == services.end()) {
-          args.fail("--flavour: unknown service '" + service +
-                    "' (sim, robot-gateway, camera, detector, pose-estimator, grasp-planner, "
-                    "sequencer)");
-        }
-        if (flavour != "fastdds" && flavour != "cyclonedds") {
-          args.fail("--flavour: expected " + service + "=fastdds or " + service + "=cyclonedds");
-        }
-        o.flavours[service] = flavour;
-      }
-    } else {
-      args.unknown();
-    }
+    if (!read_cell_run_option(args, o)) args.unknown();
   }
   return run_cell_run(o);
 }

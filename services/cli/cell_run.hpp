@@ -26,6 +26,9 @@ struct CellRunOptions {
   // Service (camera, detector, pose-estimator, grasp-planner, sequencer, robot-gateway, sim)
   // -> DDS flavour (fastdds, cyclonedds) of its executable; the rest: this binary's flavour.
   std::map<std::string, std::string> flavours;
+  // Service -> network namespace it runs in (ip netns exec; root): the hosts of a cell
+  // spread over several, on one machine. The rest: this process's namespace.
+  std::map<std::string, std::string> netns;
   std::string log_level = "info";  // of the services (their logs go to <data>/logs/)
   double timeout_s = 3600;         // the run is stopped after this long
 };
@@ -33,6 +36,9 @@ struct CellRunOptions {
 // 0: the bin was finished (empty, or only unpickable parts left); 1: stopped on a fault, a
 // collision or the timeout; 2: a setup error (one line on stderr).
 int run_cell_run(const CellRunOptions& options);
+// One option of `cell run` into `options` (a bad value is a usage error, exit 2); false when
+// `args`' current option is not one of them.
+bool read_cell_run_option(config::ArgReader& args, CellRunOptions& options);
 // The options after `cell run` (usage errors exit 2), then run_cell_run.
 int cell_run(config::ArgReader args);
 

@@ -8,6 +8,9 @@
 //   binpick cell prepare [--config cell.yaml] [--data DIR] [--parts NAME,...] ...
 //   binpick cell start|pause|resume|stop|ack [--cell FILE] [--domain D]
 //   binpick cell run [--config cell.yaml] [--data DIR] [--parts N] [--json FILE] ...
+//   binpick health <service> [--domain D] [--timeout S] ...
+//   binpick eval accuracy [--part NAME] [--method best|paper3] [--quick] [--json FILE] ...
+//   binpick eval bins [--part NAME] [--bins K] [--parts N] [--seed S] [--json FILE] ...
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
@@ -24,6 +27,9 @@
 #include "cell_control_verbs.hpp"
 #include "cell_prepare.hpp"
 #include "cell_run.hpp"
+#include "eval_accuracy.hpp"
+#include "eval_bins.hpp"
+#include "health_verb.hpp"
 #include "pattern_verbs.hpp"
 #include "sim_render.hpp"
 
@@ -68,6 +74,21 @@ verbs:
   cell start|pause|resume|stop|ack  the operator's control of a running cell's
                     sequencer: start a run, pause after the current motion, resume, stop
                     cleanly, acknowledge a fault stop (nothing moves until then)
+
+  health <service>  is a service of the cell alive (its Heartbeat arrives) and ready (its
+                    ServiceStatus says READY)? exit 0 or 1: the compose healthcheck
+
+  eval accuracy     the paper's Tables 1 and 2 (§7.1) on the simulated cell: the camera moved
+                    from the reference flange pose every 5 mm along X, Y, Z (±50 mm) and every
+                    1° about X, Y, Z through the reference part (±20°); the motion the fine
+                    search sees (eq. 13) against the commanded one (eq. 12): mean, std, max
+                    per axis beside the paper's. In-process (no DDS, no services): the views
+                    are rendered with the sim's true rig and error model, measured with the
+                    data folder's calibration and registration (run cell prepare first)
+
+  eval bins         K fresh seeded bins emptied by the whole cell (cell run, one after the
+                    other): per bin and in total the demo's summary, the share of the parts
+                    lying pickable that were picked, every pick's pose error (sim's truth)
 
   match             finds saved models in an image: one line per match (model, x, y, angle,
                     scale, score, standard errors), the best model per location wins
@@ -115,11 +136,14 @@ options of cell run (after binpick cell prepare):
   --flavour S=V,... run service S (sim, robot-gateway, camera, detector, pose-estimator,
                     grasp-planner, sequencer) of DDS flavour V (fastdds or cyclonedds);
                     default: this binary's
+  --netns S=NS,...  run service S inside network namespace NS (ip netns exec, as root): a
+                    cell spread over hosts, tested on one machine
   --domain D        DDS domain of the cell (default 0)
   --timeout S       stop the run after S seconds (default 3600)
   --log-level L     of the services (default info)
   --json FILE       also write the summary: parts, picked, not_pickable, attempts,
-                    failures, collisions, pose_error_mm/deg, stage_ms, cycle_s
+                    failures, collisions, pose_error_mm/deg, stage_ms, cycle_s;
+                    not_pickable's not_detected: parts left that no candidate named
   exit status: 0 the bin finished (empty, or only parts none can pick), 1 a fault, a
   collision or the timeout stopped it, 2 a setup error
 
@@ -142,6 +166,33 @@ options of cell prepare:
                     (default 1)
   --json FILE       also write the figures (calibration, registrations) as JSON
   --log-level L     of this tool and the processes it starts (default warn)
+
+options of eval accuracy (after binpick cell prepare):
+  --config FILE     the cell (default config/cell.yaml of this installation)
+  --data DIR        the prepared cell data folder (default: the cell file's data_folder)
+  --part NAME       the registered part (default wheel_hub)
+  --seed S          image noise and robot repeatability draws of the stations (default 1)
+  --method M        best (default: least-squares frame of all features refined on their
+                    stereo reprojection) or paper3 (the paper's frame of the three features
+                    spanning the largest triangle, eq. 9-11, no refinement); both with the
+                    ellipses fitted again where the pose predicts them
+  --stations RUNS   only these runs, RUN[,RUN...] of X, Y, Z, RX, RY, RZ (default all)
+  --quick           4 stations per run (its halves and quarters) instead of 21 or 41
+  --json FILE       also write {"table1": {"X": {"mean", "std", "max"}, ...}, "table2",
+                    "method", "stations": [per-station errors]}
+  --plot FILE.png   also draw the position and rotation error per station
+
+options of eval bins (after binpick cell prepare):
+  --bins K          bins of seeds S, S+1, ..., S+K-1 (default 5)
+  --seed S          the first bin's seed (default 1)
+  --part NAME, --parts N, --time-scale X, --config, --data, --flavour, --domain, --timeout
+                    (per bin), --log-level: as cell run's
+  --json FILE       also write the totals as cell run's summary plus "pickable",
+                    "picked_of_pickable", "compute_ms" (detect + pose + grasp per pick),
+                    "bins" (one line each) and "picks" (every pick with its pose error); each
+                    bin's own summary is in DATA/eval/bins-PART-seedS.json
+  --plot FILE.png   also draw the parts picked over time, per bin
+  exit status: 0 every bin finished without a collision, 1 else, 2 a setup error
 
 options of register pattern:
   --image F         the training image (read as 8-bit grey; required)
@@ -320,7 +371,9 @@ int sim_render(ArgReader args) {
 int main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
-    std::cout << usage << "\n" << binpick::cli::cell_control_usage;
+    std::cout << usage << "\n"
+              << binpick::cli::cell_control_usage << "\n"
+              << binpick::cli::health_usage;
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "--version") {
@@ -356,6 +409,13 @@ int main(int argc, char** argv) {
         return binpick::cli::cell_control(args[1], rest);
       }
     }
+    if (args.size() >= 2 && args[0] == "eval" && args[1] == "accuracy") {
+      return binpick::cli::eval_accuracy(ArgReader("binpick", {args.begin() + 2, args.end()}));
+    }
+    if (args.size() >= 2 && args[0] == "eval" && args[1] == "bins") {
+      return binpick::cli::eval_bins(ArgReader("binpick", {args.begin() + 2, args.end()}));
+    }
+    if (args[0] == "health") return binpick::cli::health({args.begin() + 1, args.end()});
     if (args[0] == "match") {
       return binpick::cli::match_patterns(ArgReader("binpick", {args.begin() + 1, args.end()}));
     }

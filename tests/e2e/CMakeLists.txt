@@ -17,13 +17,19 @@ endforeach()
 
 set(data ${CMAKE_BINARY_DIR}/e2e/cell-data)
 # `group` is the label the ctest presets select by: neutral, a vendor, or cross.
+# EXECUTABLE and SUITE: another test program than cell_e2e_test; ENV: more variables.
 function(e2e_test name filter vendor flavours group)
+  cmake_parse_arguments(A "" "EXECUTABLE;SUITE" "ENV" ${ARGN})
+  if(NOT A_EXECUTABLE)
+    set(A_EXECUTABLE cell_e2e_test)
+    set(A_SUITE CellEndToEnd)
+  endif()
   get_property(domain GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
   math(EXPR next "${domain} + 1")
   set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
-  add_test(NAME ${name} COMMAND cell_e2e_test --gtest_filter=CellEndToEnd.${filter})
+  add_test(NAME ${name} COMMAND ${A_EXECUTABLE} --gtest_filter=${A_SUITE}.${filter})
   set_tests_properties(${name} PROPERTIES LABELS "${group};integration;e2e" TIMEOUT 900
-    ENVIRONMENT "BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR};BINPICK_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config;BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml;BINPICK_INTERFACES=127.0.0.1;BINPICK_PEERS=127.0.0.1;BINPICK_E2E_TOOL=${CMAKE_BINARY_DIR}/${vendor}/bin/binpick;BINPICK_E2E_DATA=${data};BINPICK_E2E_DOMAIN=${domain};BINPICK_E2E_FLAVOURS=${flavours}")
+    ENVIRONMENT "BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR};BINPICK_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config;BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml;BINPICK_INTERFACES=127.0.0.1;BINPICK_PEERS=127.0.0.1;BINPICK_E2E_TOOL=${CMAKE_BINARY_DIR}/${vendor}/bin/binpick;BINPICK_E2E_DATA=${data};BINPICK_E2E_DOMAIN=${domain};BINPICK_E2E_FLAVOURS=${flavours};${A_ENV}")
 endfunction()
 
 e2e_test(cell_e2e_prepare Prepare ${first_vendor} "" neutral)
@@ -33,9 +39,30 @@ foreach(vendor IN LISTS BINPICK_VENDORS)
   set_tests_properties(cell_e2e_run.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
     RESOURCE_LOCK e2e_cell_data)
 endforeach()
+e2e_test(cell_e2e_eval_bins EvalBinsReportsEveryBinAndPick ${first_vendor} "" neutral)
+set_tests_properties(cell_e2e_eval_bins PROPERTIES FIXTURES_REQUIRED e2e_cell
+  RESOURCE_LOCK e2e_cell_data)
 if("fastdds" IN_LIST BINPICK_VENDORS AND "cyclonedds" IN_LIST BINPICK_VENDORS)
   e2e_test(cell_e2e_run.split FivePartBinEmptied cyclonedds
     "camera=fastdds,pose-estimator=fastdds,robot-gateway=fastdds" cross)
   set_tests_properties(cell_e2e_run.split PROPERTIES FIXTURES_REQUIRED e2e_cell
     RESOURCE_LOCK e2e_cell_data)
 endif()
+
+# Two hosts (issue 9): the cell over two network namespaces joined by a veth pair (root; skips
+# where namespaces cannot be made), discovery as a two-host site sets it: multicast on the
+# link (Fast DDS), unicast peer lists (Cyclone DDS).
+add_executable(two_hosts_test two_hosts_test.cpp)
+target_link_libraries(two_hosts_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+binpick_warnings(two_hosts_test)
+set_target_properties(two_hosts_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(two_hosts_test cell_e2e_test)
+set(two_hosts_discovery_fastdds multicast)
+set(two_hosts_discovery_cyclonedds unicast)
+foreach(vendor IN LISTS BINPICK_VENDORS)
+  e2e_test(two_hosts.${vendor} FivePartBinEmptiedAcrossTheLink ${vendor} "" ${vendor}
+    EXECUTABLE two_hosts_test SUITE TwoHosts
+    ENV BINPICK_TWO_HOSTS_DISCOVERY=${two_hosts_discovery_${vendor}})
+  set_tests_properties(two_hosts.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
+    RESOURCE_LOCK e2e_cell_data SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endforeach()

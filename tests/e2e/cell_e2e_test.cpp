@@ -76,4 +76,49 @@ TEST(CellEndToEnd, FivePartBinEmptied) {
   EXPECT_LT(s["pose_error_deg"]["median"].get<double>(), 0.5) << s.dump(2);
 }
 
+// `binpick eval bins` (issue 7): two small bins one after the other, totals and per-pick
+// figures; the full five 20-part bins are a benchmark.
+TEST(CellEndToEnd, EvalBinsReportsEveryBinAndPick) {
+  const auto out = env("BINPICK_E2E_DATA") + "-eval-" + env("BINPICK_E2E_DOMAIN");
+  const auto r = binpick("eval bins " + common_args() +
+                             " --bins 2 --parts 2 --seed 5 --time-scale 20 --timeout 300 --json " +
+                             out + ".json --plot " + out + ".png",
+                         out + ".log");
+  std::cout << r.output;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto t = nlohmann::json::parse(std::ifstream(out + ".json"));
+  ASSERT_EQ(t["bins"].size(), 2u) << t.dump(2);
+  EXPECT_EQ(t["bins"][0]["seed"], 5);
+  EXPECT_EQ(t["bins"][1]["seed"], 6);
+  EXPECT_EQ(t["parts"], 4);
+  EXPECT_EQ(t["collisions"], 0);
+  int picked = 0, left = 0;
+  for (const auto& b : t["bins"]) {
+    picked += b["picked"].get<int>();
+    left += b["left_in_bin"].get<int>();
+  }
+  EXPECT_EQ(picked, t["picked"]);
+  EXPECT_EQ(picked + left, 4) << t.dump(2);
+  EXPECT_GE(picked, 2) << t.dump(2);
+  int scored = 0;
+  for (const auto& p : t["picks"]) {
+    if (!p["ok"].get<bool>()) continue;
+    ASSERT_TRUE(p.contains("pose_error_mm")) << p.dump();
+    EXPECT_LT(p["pose_error_mm"].get<double>(), 2.0) << p.dump();
+    EXPECT_LT(p["pose_error_deg"].get<double>(), 5.0) << p.dump();
+    EXPECT_GT(p["finished_s"].get<double>(), p["started_s"].get<double>()) << p.dump();
+    ++scored;
+  }
+  EXPECT_EQ(scored, picked);
+  const double compute = t["compute_ms"]["median"];
+  EXPECT_GT(compute, 0);
+  EXPECT_LT(compute, 2000);
+  EXPECT_LE(t["picked_of_pickable"].get<double>(), 1.0);
+  // The figure: a PNG of the plot's size.
+  std::ifstream png(out + ".png", std::ios::binary);
+  char magic[8] = {};
+  png.read(magic, sizeof magic);
+  EXPECT_EQ(std::string(magic + 1, 3), "PNG");
+}
+
 }  // namespace

@@ -1,0 +1,226 @@
+#include "eval_bins.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "binpick/cell/cell_config.hpp"
+#include "binpick/config/config.hpp"
+#include "cell_run.hpp"
+#include "plot.hpp"
+
+namespace binpick::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+struct EvalBinsOptions {
+  CellRunOptions run;  // the first bin's; seed + k for the k-th
+  int bins = 5;
+  std::string json_path;
+  std::string plot_path;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+double max_of(const std::vector<double>& v) {
+  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
+}
+
+void add_counts(json& total, const json& counts) {
+  for (const auto& [reason, count] : counts.items()) {
+    total[reason] = total.value(reason, 0) + count.get<int>();
+  }
+}
+
+std::string fixed(double v, int decimals) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", decimals, v);
+  return text;
+}
+
+// The bins' summaries (each as `cell run --json` writes it, with "seed") into the totals.
+json totals(const std::vector<json>& bins) {
+  json t = {{"bins", json::array()}, {"picks", json::array()}};
+  int parts = 0, picked = 0, attempts = 0, collisions = 0;
+  json not_pickable = json::object(), failures = json::object();
+  std::vector<double> error_mm, error_deg, detect, pose, grasp, compute, cycle;
+  for (const json& b : bins) {
+    parts += b.at("parts").get<int>();
+    picked += b.at("picked").get<int>();
+    attempts += b.at("attempts").get<int>();
+    collisions += b.at("collisions").get<int>();
+    add_counts(not_pickable, b.at("not_pickable"));
+    add_counts(failures, b.at("failures"));
+    t["bins"].push_back({{"seed", b.at("seed")},
+                         {"parts", b.at("parts")},
+                         {"picked", b.at("picked")},
+                         {"left_in_bin", b.at("left_in_bin")},
+                         {"not_pickable", b.at("not_pickable")},
+                         {"collisions", b.at("collisions")},
+                         {"outcome", b.at("outcome")},
+                         {"detail", b.at("detail")}});
+    for (json p : b.at("picks")) {
+      p["seed"] = b.at("seed");
+      if (p.at("ok").get<bool>()) {
+        const auto& ms = p.at("stage_ms");
+        detect.push_back(ms.at("detect"));
+        pose.push_back(ms.at("pose"));
+        grasp.push_back(ms.at("grasp"));
+        compute.push_back(ms.at("detect").get<double>() + ms.at("pose").get<double>() +
+                          ms.at("grasp").get<double>());
+        cycle.push_back(p.at("finished_s").get<double>() - p.at("started_s").get<double>());
+        if (p.contains("pose_error_mm")) {
+          error_mm.push_back(p.at("pose_error_mm"));
+          error_deg.push_back(p.at("pose_error_deg"));
+        }
+      }
+      t["picks"].push_back(std::move(p));
+    }
+  }
+  // Parts the cell saw and could not pick for a stated reason do not lie pickable; a part no
+  // candidate named does (the detector missed it).
+  int unpickable = 0;
+  for (const auto& [reason, count] : not_pickable.items()) {
+    if (reason != "not_detected") unpickable += count.get<int>();
+  }
+  const int pickable = parts - unpickable;
+  t.update(
+      {{"parts", parts},
+       {"picked", picked},
+       {"pickable", pickable},
+       {"picked_of_pickable", pickable > 0 ? static_cast<double>(picked) / pickable : 0.0},
+       {"not_pickable", not_pickable},
+       {"attempts", attempts},
+       {"failures", failures},
+       {"collisions", collisions},
+       {"pose_error_mm", {{"median", median(error_mm)}, {"max", max_of(error_mm)}}},
+       {"pose_error_deg", {{"median", median(error_deg)}, {"max", max_of(error_deg)}}},
+       {"stage_ms", {{"detect", median(detect)}, {"pose", median(pose)}, {"grasp", median(grasp)}}},
+       {"compute_ms", {{"median", median(compute)}, {"max", max_of(compute)}}},
+       {"cycle_s", {{"median", median(cycle)}}}});
+  return t;
+}
+
+// Picks over time: each bin's picked parts against the time since its first pick started.
+void write_plot(const std::string& path, const std::vector<json>& bins) {
+  std::vector<plot::Series> series;
+  double t_max = 1;
+  for (std::size_t i = 0; i < bins.size(); ++i) {
+    plot::Series s{.name = "seed " + std::to_string(bins[i].at("seed").get<std::uint64_t>()),
+                   .colour = plot::colour(i)};
+    s.points.emplace_back(0, 0);
+    int picked = 0;
+    for (const auto& p : bins[i].at("picks")) {
+      if (!p.at("ok").get<bool>()) continue;
+      s.points.emplace_back(p.at("finished_s").get<double>(), ++picked);
+      t_max = std::max(t_max, s.points.back().x);
+    }
+    series.push_back(std::move(s));
+  }
+  cv::Mat image(420, 720, CV_8UC3, cv::Scalar(255, 255, 255));
+  plot::draw(image, {0, 0, image.cols, image.rows},
+             {.title = "parts picked over time, per bin",
+              .x_label = "time since the first pick [s]",
+              .y_label = "picked",
+              .x_min = 0,
+              .x_max = t_max},
+             series);
+  plot::save(path, image);
+}
+
+int run(const EvalBinsOptions& o) {
+  const auto cell_path =
+      o.run.cell_path.empty() ? config::default_config_path("cell.yaml") : o.run.cell_path;
+  const fs::path data = o.run.data_folder.empty()
+                            ? fs::path(cell::load_cell_config(cell_path).data_folder)
+                            : fs::path(o.run.data_folder);
+  // Every bin's own summary stays in the cell folder beside the failures it saved.
+  const fs::path folder = data / "eval";
+  fs::create_directories(folder);
+  std::vector<json> bins;
+  int status = 0;
+  for (int k = 0; k < o.bins; ++k) {
+    CellRunOptions run = o.run;
+    run.seed = o.run.seed + static_cast<std::uint64_t>(k);
+    run.json_path =
+        (folder / ("bins-" + run.part + "-seed" + std::to_string(run.seed) + ".json")).string();
+    std::cout << "=== bin " << k + 1 << " of " << o.bins << ": " << run.parts << " x " << run.part
+              << ", seed " << run.seed << "\n"
+              << std::flush;
+    const int rc = run_cell_run(run);
+    if (rc == 2) return 2;
+    if (rc != 0) status = 1;
+    std::ifstream in(run.json_path);
+    json b = json::parse(in, nullptr, false);
+    if (b.is_discarded()) {
+      std::cerr << "binpick eval bins: " << run.json_path << ": cannot read the bin's summary\n";
+      return 1;
+    }
+    b["seed"] = run.seed;
+    bins.push_back(std::move(b));
+  }
+  const json t = totals(bins);
+  std::cout << "\n=== " << o.bins << " bins of " << o.run.parts << " x " << o.run.part << "\n";
+  for (const auto& b : t.at("bins")) {
+    std::cout << "seed " << b.at("seed") << ": picked " << b.at("picked") << " of " << b.at("parts")
+              << ", " << b.at("collisions") << " collisions, " << b.at("outcome").get<std::string>()
+              << ": " << b.at("detail").get<std::string>() << "\n";
+  }
+  std::cout << "picked " << t.at("picked") << " of " << t.at("parts") << " (" << t.at("pickable")
+            << " pickable: " << fixed(100 * t.at("picked_of_pickable").get<double>(), 1) << " %), "
+            << t.at("collisions") << " collisions\n"
+            << "not pickable: " << t.at("not_pickable").dump()
+            << "; failed attempts: " << t.at("failures").dump() << "\n"
+            << "pose error: median " << fixed(t["pose_error_mm"]["median"], 3) << " mm / "
+            << fixed(t["pose_error_deg"]["median"], 3) << " deg, max "
+            << fixed(t["pose_error_mm"]["max"], 3) << " mm / "
+            << fixed(t["pose_error_deg"]["max"], 3) << " deg\n"
+            << "compute per pick (detect + pose + grasp): median "
+            << fixed(t["compute_ms"]["median"], 1) << " ms (detect "
+            << fixed(t["stage_ms"]["detect"], 1) << ", pose " << fixed(t["stage_ms"]["pose"], 1)
+            << ", grasp " << fixed(t["stage_ms"]["grasp"], 1) << "); cycle median "
+            << fixed(t["cycle_s"]["median"], 1) << " s\n";
+  if (!o.json_path.empty()) {
+    std::ofstream out(o.json_path);
+    out << t.dump(2) << "\n";
+    if (!out) {
+      std::cerr << "binpick eval bins: " << o.json_path << ": cannot write the summary\n";
+      return 1;
+    }
+  }
+  if (!o.plot_path.empty()) write_plot(o.plot_path, bins);
+  return status;
+}
+
+}  // namespace
+
+int eval_bins(config::ArgReader args) {
+  EvalBinsOptions o;
+  while (args.next()) {
+    if (args.is("--bins")) {
+      o.bins = static_cast<int>(args.integer(1, 1000));
+    } else if (args.is("--json")) {
+      o.json_path = args.value();
+    } else if (args.is("--plot")) {
+      o.plot_path = args.value();
+    } else if (!read_cell_run_option(args, o.run)) {
+      args.unknown();
+    }
+  }
+  return run(o);
+}
+
+}  // namespace binpick::cli
