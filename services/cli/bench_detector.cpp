@@ -37,6 +37,14 @@ constexpr double hit_deg = 3;
 constexpr double error_max_tilt_deg = 10;  // position and angle errors over these parts only
 // Scale range of the matcher's second timing.
 constexpr double scale_spread = 0.10;
+// The third run ("gpm_pile") searches for what a pile shows: a part high on it is nearer the
+// camera, up to 21 % larger than taught in these scenes (the detector service searches this
+// range too); a tilted part shows a side wall along its face's edge, which inverts their
+// contrast in places (so polarity ignored); and a pile of like parts fills the default
+// candidate budget with clutter before every part's true pose is in it.
+constexpr double pile_scale_min = 0.97;
+constexpr double pile_scale_max = 1.25;
+constexpr int pile_max_candidates = 512;
 
 const char* const part_names[] = {"wheel_hub", "brake_disc", "connecting_rod"};
 
@@ -498,10 +506,15 @@ int run_detector_bench(const DetectorBenchOptions& o) {
   vision::SearchOptions scaled = search;
   scaled.scale_min = 1 - scale_spread;
   scaled.scale_max = 1 + scale_spread;
+  vision::SearchOptions pile = search;
+  pile.scale_min = pile_scale_min;
+  pile.scale_max = pile_scale_max;
+  pile.polarity = vision::Polarity::ignore;
+  pile.max_candidates = pile_max_candidates;
 
   // [method][part]
   std::map<std::string, std::vector<Tally>> tallies;
-  for (const char* m : {"gpm", "gpm_scaled", "opencv_guil", "opencv_matchtemplate"}) {
+  for (const char* m : {"gpm", "gpm_scaled", "gpm_pile", "opencv_guil", "opencv_matchtemplate"}) {
     tallies[m].resize(part_count);
   }
   // gpm on the peers' scenes only, for a like-for-like comparison.
@@ -524,22 +537,28 @@ int run_detector_bench(const DetectorBenchOptions& o) {
                  scene.part.c_str(), counting, spec.conditions.noise_sigma,
                  spec.conditions.blur_sigma_px, spec.conditions.exposure);
 
-    auto t0 = Clock::now();
-    const auto matches = matcher.find(scene.view.grey, {pattern.model}, search);
-    const double gpm_ms = ms_since(t0);
-    auto gpm = score_scene(scene, pattern, to_detections(matches), &failures);
-    gpm.ms.push_back(gpm_ms);
-    tallies["gpm"][p].add(gpm);
-    t0 = Clock::now();
-    const auto scaled_matches = matcher.find(scene.view.grey, {pattern.model}, scaled);
-    const double scaled_ms = ms_since(t0);
-    auto gpm_scaled = score_scene(scene, pattern, to_detections(scaled_matches), nullptr);
-    gpm_scaled.ms.push_back(scaled_ms);
-    tallies["gpm_scaled"][p].add(gpm_scaled);
+    std::vector<vision::Match> matches;
+    auto run_gpm = [&](const char* name, const vision::SearchOptions& options,
+                       std::vector<std::string>* misses) {
+      const auto start = Clock::now();
+      matches = matcher.find(scene.view.grey, {pattern.model}, options);
+      const double ms = ms_since(start);
+      auto t = score_scene(scene, pattern, to_detections(matches), misses);
+      t.ms.push_back(ms);
+      tallies[name][p].add(t);
+      return t;
+    };
+    const auto gpm = run_gpm("gpm", search, &failures);
+    const auto drawn = matches;  // by --save
+    const auto gpm_scaled = run_gpm("gpm_scaled", scaled, nullptr);
+    const auto gpm_pile = run_gpm("gpm_pile", pile, nullptr);
     std::fprintf(stderr,
-                 "  gpm: %d/%d found, %d false, %.1f ms (scale +-10 %%: %d found, %.1f ms)\n",
-                 gpm.found, gpm.counted, gpm.false_positives, gpm_ms, gpm_scaled.found, scaled_ms);
-    if (!o.save_dir.empty()) save_scene(o.save_dir, scene, pattern, matches);
+                 "  gpm: %d/%d found, %d false, %.1f ms (scale +-10 %%: %d found, %.1f ms; pile "
+                 "search: %d found, %d false, %.1f ms)\n",
+                 gpm.found, gpm.counted, gpm.false_positives, gpm.ms.front(), gpm_scaled.found,
+                 gpm_scaled.ms.front(), gpm_pile.found, gpm_pile.false_positives,
+                 gpm_pile.ms.front());
+    if (!o.save_dir.empty()) save_scene(o.save_dir, scene, pattern, drawn);
 
     // A peer on this scene, and gpm's tally on the same scenes for a like-for-like figure.
     auto run_peer = [&](const char* name, auto& detector, std::vector<Tally>& gpm_on_same) {
@@ -626,7 +645,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
       100 * min_visible, max_tilt_deg, hit_px, hit_deg, error_max_tilt_deg);
   std::printf("%-22s %-15s %6s %7s %5s %4s %6s %9s %7s %9s %10s\n", "method", "part", "scenes",
               "counted", "found", "FP", "recall", "precision", "pos_px", "angle_deg", "median_ms");
-  const char* order[] = {"gpm", "gpm_scaled", "opencv_matchtemplate", "opencv_guil"};
+  const char* order[] = {"gpm", "gpm_scaled", "gpm_pile", "opencv_matchtemplate", "opencv_guil"};
   for (const char* method : order) {
     for (std::size_t p = 0; p < part_count; ++p) {
       if (tallies[method][p].scenes) print_row(method, part_names[p], tallies[method][p]);
@@ -671,6 +690,14 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     methods["gpm"]["median_ms_scaled"] = number_or_null(median(totals["gpm_scaled"].ms));
     methods["gpm"]["recall_scaled"] = number_or_null(totals["gpm_scaled"].recall());
     methods["gpm"]["precision_scaled"] = number_or_null(totals["gpm_scaled"].precision());
+    json pile_json = tally_json(totals["gpm_pile"]);
+    for (std::size_t p = 0; p < part_count; ++p) {
+      pile_json["parts"][part_names[p]] = tally_json(tallies["gpm_pile"][p]);
+    }
+    pile_json["scale_min"] = pile_scale_min;
+    pile_json["scale_max"] = pile_scale_max;
+    pile_json["max_candidates"] = pile_max_candidates;
+    methods["gpm"]["pile"] = pile_json;
     json planar_parts;
     for (std::size_t p = 0; p < part_count; ++p) {
       planar_parts[part_names[p]] = {{"found", planar_found[p]},

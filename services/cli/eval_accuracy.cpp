@@ -27,6 +27,7 @@
 #include "binpick/sim/part.hpp"
 #include "binpick/sim/random.hpp"
 #include "binpick/vision/object_frame.hpp"
+#include "plot.hpp"
 
 namespace binpick::cli {
 namespace {
@@ -282,90 +283,41 @@ json figures_json(const Stats& s) {
 // The figure: per station, the position error |(X, Y, Z)| and the rotation error
 // |(RX, RY, RZ)|, translation runs on the left, rotation runs on the right.
 
-const cv::Scalar kRunColours[] = {{40, 40, 220}, {40, 160, 40}, {200, 90, 20}};
-
-void draw_panel(cv::Mat& image, const cv::Rect& area, const std::vector<StationResult>& results,
-                bool rotation_runs, bool rotation_error) {
-  const cv::Scalar ink(30, 30, 30), grid(220, 220, 220);
-  const cv::Rect plot(area.x + 60, area.y + 30, area.width - 80, area.height - 75);
-  double x_range = 0, y_max = 0;
-  for (const auto& r : results) {
-    if (r.station.run->rotation != rotation_runs) continue;
-    x_range = std::max(x_range, std::abs(r.station.amount));
-    if (!r.ok) continue;
-    const std::size_t k = rotation_error ? 3 : 0;
-    y_max = std::max(y_max, std::hypot(r.error[k], r.error[k + 1], r.error[k + 2]));
-  }
-  if (x_range == 0) x_range = 1;
-  // A round top: 1, 2 or 5 times a power of ten.
-  double top = std::pow(10, std::floor(std::log10(std::max(y_max, 1e-4))));
-  for (const double m : {1.0, 2.0, 5.0, 10.0}) {
-    if (m * top >= y_max) {
-      top *= m;
-      break;
-    }
-  }
-  const auto at = [&](double x, double y) {
-    return cv::Point(
-        plot.x + static_cast<int>(std::lround((x + x_range) / (2 * x_range) * plot.width)),
-        plot.y + plot.height - static_cast<int>(std::lround(std::min(y, top) / top * plot.height)));
-  };
-  for (int i = 0; i <= 4; ++i) {
-    const double y = top * i / 4;
-    cv::line(image, at(-x_range, y), at(x_range, y), grid, 1);
-    cv::putText(image, fixed(y, 1, y < 0.1 && y > 0 ? 3 : 2), at(-x_range, y) + cv::Point(-52, 4),
-                cv::FONT_HERSHEY_PLAIN, 0.9, ink, 1, cv::LINE_AA);
-  }
-  for (int i = -2; i <= 2; ++i) {
-    const double x = x_range * i / 2;
-    cv::line(image, at(x, 0), at(x, 0) + cv::Point(0, 4), ink, 1);
-    cv::putText(image, fixed(x, 1, 0), at(x, 0) + cv::Point(-10, 18), cv::FONT_HERSHEY_PLAIN, 0.9,
-                ink, 1, cv::LINE_AA);
-  }
-  cv::rectangle(image, plot, ink, 1);
-  const std::string what = rotation_error ? "rotation error [deg]" : "position error [mm]";
-  const std::string runs = rotation_runs ? "rotation runs (Table 2)" : "translation runs (Table 1)";
-  cv::putText(image, what + ", " + runs, {area.x + 60, area.y + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              ink, 1, cv::LINE_AA);
-  cv::putText(image, rotation_runs ? "commanded rotation [deg]" : "commanded translation [mm]",
-              {plot.x + plot.width / 2 - 90, plot.y + plot.height + 38}, cv::FONT_HERSHEY_SIMPLEX,
-              0.45, ink, 1, cv::LINE_AA);
-  int legend = 0;
-  for (const Run& run : kRuns) {
-    if (run.rotation != rotation_runs) continue;
-    const cv::Scalar colour = kRunColours[run.axis];
-    std::vector<cv::Point> line;
-    for (const auto& r : results) {
-      if (r.station.run != &run) continue;
-      if (!r.ok) {
-        // A station without a pose: a cross on the axis.
-        const cv::Point p = at(r.station.amount, 0);
-        cv::drawMarker(image, p, colour, cv::MARKER_TILTED_CROSS, 8, 1);
-        continue;
-      }
-      const std::size_t k = rotation_error ? 3 : 0;
-      line.push_back(at(r.station.amount, std::hypot(r.error[k], r.error[k + 1], r.error[k + 2])));
-      cv::circle(image, line.back(), 2, colour, cv::FILLED, cv::LINE_AA);
-    }
-    if (line.empty()) continue;
-    cv::polylines(image, line, false, colour, 1, cv::LINE_AA);
-    const cv::Point key(plot.x + plot.width - 60, plot.y + 14 + 16 * legend++);
-    cv::line(image, key, key + cv::Point(18, 0), colour, 2, cv::LINE_AA);
-    cv::putText(image, run.name, key + cv::Point(24, 5), cv::FONT_HERSHEY_PLAIN, 1.0, ink, 1,
-                cv::LINE_AA);
-  }
-}
-
 void write_plot(const std::string& path, const std::vector<StationResult>& results) {
   const int w = 560, h = 330;
   cv::Mat image(2 * h, 2 * w, CV_8UC3, cv::Scalar(255, 255, 255));
   for (const bool rotation_runs : {false, true}) {
     for (const bool rotation_error : {false, true}) {
-      draw_panel(image, {rotation_runs ? w : 0, rotation_error ? h : 0, w, h}, results,
-                 rotation_runs, rotation_error);
+      const std::size_t k = rotation_error ? 3 : 0;
+      std::vector<plot::Series> series;
+      double x_range = 1;
+      for (const Run& run : kRuns) {
+        if (run.rotation != rotation_runs) continue;
+        x_range = std::max(x_range, run.steps * run.step);
+        plot::Series s{.name = run.name, .colour = plot::colour(series.size())};
+        for (const auto& r : results) {
+          if (r.station.run != &run) continue;
+          if (r.ok) {
+            s.points.emplace_back(r.station.amount,
+                                  std::hypot(r.error[k], r.error[k + 1], r.error[k + 2]));
+          } else {
+            s.missing_x.push_back(r.station.amount);
+          }
+        }
+        series.push_back(std::move(s));
+      }
+      plot::draw(
+          image, {rotation_runs ? w : 0, rotation_error ? h : 0, w, h},
+          {.title = std::string(rotation_error ? "rotation error" : "position error") +
+                    (rotation_runs ? ", rotation runs (Table 2)" : ", translation runs (Table 1)"),
+           .x_label = rotation_runs ? "commanded rotation [deg]" : "commanded translation [mm]",
+           .y_label = rotation_error ? "deg" : "mm",
+           .x_min = -x_range,
+           .x_max = x_range},
+          series);
     }
   }
-  if (!cv::imwrite(path, image)) throw std::runtime_error(path + ": cannot write the plot");
+  plot::save(path, image);
 }
 
 // ---------------------------------------------------------------------------------------

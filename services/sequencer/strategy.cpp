@@ -56,6 +56,19 @@ Eigen::Isometry3d flange_for_camera(const Geometry& geometry, const Eigen::Isome
   return camera * geometry.camera_in_flange.inverse();
 }
 
+namespace {
+
+// `view` turned by `tilt` about its own X or Y axis through the point `distance` ahead.
+Eigen::Isometry3d turned(const Eigen::Isometry3d& view, double distance, const Tilt* tilt) {
+  if (!tilt) return view;
+  const Eigen::Vector3d axis =
+      tilt->axis == 'x' ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Translation3d ahead(0, 0, distance);
+  return view * ahead * Eigen::AngleAxisd(tilt->angle, axis) * ahead.inverse();
+}
+
+}  // namespace
+
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               const Tilt* tilt) {
   // The rig's centre, with the camera axes, looks along z: it sits fine_distance back from
@@ -63,13 +76,12 @@ Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& t
   Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
   centre.linear() = geometry.overview_camera.linear();
   centre.translation() = target - centre.linear().col(2) * geometry.fine_distance;
-  if (tilt) {
-    const Eigen::Vector3d axis =
-        tilt->axis == 'x' ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-    const Eigen::Translation3d to_target(0, 0, geometry.fine_distance);
-    centre = centre * to_target * Eigen::AngleAxisd(tilt->angle, axis) * to_target.inverse();
-  }
-  return centre * Eigen::Translation3d(-geometry.rig_centre_in_camera);
+  return turned(centre, geometry.fine_distance, tilt) *
+         Eigen::Translation3d(-geometry.rig_centre_in_camera);
+}
+
+Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt) {
+  return turned(geometry.overview_camera, geometry.overview_distance, tilt);
 }
 
 std::vector<Segment> segments_of(const std::vector<msg::Waypoint>& waypoints) {
@@ -338,7 +350,7 @@ void Strategy::recover(Output& out, const PickEntry& open, Now now) {
   begin_overview(out, now);
 }
 
-void Strategy::begin_overview(Output& out, Now now) {
+void Strategy::begin_overview(Output& out, Now now, const Tilt* tilt) {
   pick_.reset();
   candidates_.clear();
   next_candidate_ = 0;
@@ -349,11 +361,12 @@ void Strategy::begin_overview(Output& out, Now now) {
   c.header.request_id = next_request_id();
   c.kind = msg::RobotCommandKind::move;
   msg::Waypoint w;
-  w.flange_pose = geometry::to_msg(flange_for_camera(geometry_, geometry_.overview_camera));
+  w.flange_pose = geometry::to_msg(flange_for_camera(geometry_, overview_view(geometry_, tilt)));
   w.speed = settings_.travel_speed;
   c.waypoints.push_back(w);
-  set_status("overview: moving to the overview pose");
-  event(out, "overview", "", c.header.request_id);
+  set_status(tilt ? "overview: moving to a tilted overview pose"
+                  : "overview: moving to the overview pose");
+  event(out, "overview", tilt ? "tilted, to confirm an empty bin" : "", c.header.request_id);
   issue(out, {.phase = Phase::to_overview, .id = c.header.request_id, .command = c}, now);
 }
 
@@ -518,9 +531,14 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   failed_overviews_ = 0;
   if (c.items.empty()) {
     event(out, "candidates", "none", overview_id_);
+    if (empty_views_ < settings_.empty_bin_views) {
+      begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(empty_views_++)]);
+      return out;
+    }
     end_run(out, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
     return out;
   }
+  empty_views_ = 0;
   candidates_ = c.items;
   std::stable_sort(candidates_.begin(), candidates_.end(),
                    [](const auto& a, const auto& b) { return a.score > b.score; });

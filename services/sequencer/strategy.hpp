@@ -78,6 +78,9 @@ struct Geometry {
   // Half the calibrated baseline: the midpoint of the two camera centres in the left camera.
   Eigen::Vector3d rig_centre_in_camera = Eigen::Vector3d::Zero();
   double fine_distance = 0.5;  // the rig above the candidate [m]
+  // From the overview camera along its axis to the bin floor's centre [m]: the point a tilted
+  // overview looks at.
+  double overview_distance = 1.0;
 };
 
 // The flange pose that puts the camera at `camera` (flange = camera x hand_eye^-1).
@@ -88,6 +91,9 @@ Eigen::Isometry3d flange_for_camera(const Geometry& geometry, const Eigen::Isome
 // its own axis through the target (null: none).
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               const Tilt* tilt);
+// The overview camera turned by `tilt` about its own axis through the point overview_distance
+// ahead (null: the overview camera).
+Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt);
 // The plan's waypoints cut into the phases of a pick (journal.hpp's Segment): via waypoints
 // belong to the phase they lead to; vias after the last phase belong to it.
 std::vector<Segment> segments_of(const std::vector<msg::Waypoint>& waypoints);
@@ -171,7 +177,8 @@ class Strategy {
   void start_run(Output& out, Now now);
   void robot_known(Output& out, Now now);
   void recover(Output& out, const PickEntry& open, Now now);
-  void begin_overview(Output& out, Now now);
+  // `tilt`: a view that confirms an empty bin (null: the overview pose).
+  void begin_overview(Output& out, Now now, const Tilt* tilt = nullptr);
   void overview_failed(Output& out, const std::string& why, Now now);
   void next_candidate(Output& out, Now now);
   void fine_view(Output& out, Now now);
@@ -220,6 +227,7 @@ class Strategy {
   bool picked_since_overview_ = false;
   int failed_overviews_ = 0;
   int fruitless_overviews_ = 0;
+  int empty_views_ = 0;  // overviews in a row without candidates
   // This overview's failed picks by reason name (the planner's refusal, "pose_failed", ...).
   std::map<std::string, int> refusals_;
   int picked_ = 0;  // this run

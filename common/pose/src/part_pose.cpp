@@ -46,12 +46,29 @@ std::string failure_reason(const vision::ObjectPose& pose) {
   return pose.reason;
 }
 
+// The part's pose the left match implies, a seed for PnP: as in the reference view the fine
+// models were taught from (`taught_in_left`), turned about the optical axis by the match's
+// angle, its origin on the ray of the match's origin at the depth its scale gives.
+Eigen::Isometry3d match_pose(const vision::Match& match, const cell::RegisteredModel& model,
+                             const Eigen::Isometry3d& taught_in_left,
+                             const geometry::CameraModel& camera) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() =
+      Eigen::AngleAxisd(match.angle_deg * kDeg, Eigen::Vector3d::UnitZ()) * taught_in_left.linear();
+  const Eigen::Vector2d ray = vision::undistort_normalized(camera, {match.x_px, match.y_px});
+  pose.translation() = Eigen::Vector3d(ray.x(), ray.y(), 1) * model.distance / match.scale;
+  return pose;
+}
+
 // The part's pose from its features in the left image alone (PnP), to predict them in the
 // right image when the right match fails; nullopt with fewer than 4 (3 points leave up to
-// four poses).
+// four poses). Started from `seed` (match_pose): from the image alone a near-planar feature
+// set also fits mirrored, tilted the other way or facing away, and the solver would take
+// whichever the algebra gives first.
 std::optional<Eigen::Isometry3d> left_image_pose(const std::vector<detail::Measured>& measured,
                                                  const sim::Part& part,
-                                                 const geometry::CameraModel& camera) {
+                                                 const geometry::CameraModel& camera,
+                                                 const Eigen::Isometry3d& seed) {
   std::vector<cv::Point3d> model;
   std::vector<cv::Point2d> image;
   for (std::size_t i = 0; i < measured.size(); ++i) {
@@ -63,8 +80,13 @@ std::optional<Eigen::Isometry3d> left_image_pose(const std::vector<detail::Measu
   if (model.size() < 4) return std::nullopt;
   const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
   const cv::Mat distortion(camera.distortion, false);
-  cv::Vec3d rvec, tvec;
-  if (!cv::solvePnP(model, image, k, distortion, rvec, tvec, false, cv::SOLVEPNP_SQPNP)) {
+  cv::Matx33d seed_rotation;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) seed_rotation(a, b) = seed.linear()(a, b);
+  }
+  cv::Vec3d rvec, tvec(seed.translation().x(), seed.translation().y(), seed.translation().z());
+  cv::Rodrigues(seed_rotation, rvec);
+  if (!cv::solvePnP(model, image, k, distortion, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE)) {
     return std::nullopt;
   }
   cv::Matx33d r;
@@ -349,7 +371,12 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   auto best = detail::solve(measured, part_features_, rig, view.flange_in_base,
                             registration_.reference_pose, options_.frame);
   if (best.status != vision::PoseStatus::ok) {
-    if (const auto seed = left_image_pose(measured, part_.part, rig.left)) {
+    const Eigen::Isometry3d taught_in_left =
+        (registration_.reference_flange * rig.left_in_flange).inverse() *
+        registration_.reference_pose;
+    if (const auto seed =
+            left_image_pose(measured, part_.part, rig.left,
+                            match_pose(out.left_match, registered, taught_in_left, rig.left))) {
       measured = detail::measure_predicted(view, rig, part_.part, *seed, options_.circle);
       best = detail::solve(measured, part_features_, rig, view.flange_in_base,
                            registration_.reference_pose, options_.frame);

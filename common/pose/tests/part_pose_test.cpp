@@ -171,6 +171,26 @@ TEST_F(PartPoseTest, FineSearchMeetsTheAccuracyTargets) {
   EXPECT_LT(*std::max_element(rotation_deg.begin(), rotation_deg.end()), 0.3);
 }
 
+// The camera 25-35 mm aside along the image's y (issue 7's translation runs): the right image
+// cuts off the holes the left one still has, the first pass finds fewer than 3 features in
+// both, and the left image alone (PnP from the match's pose) predicts them; a near-planar set
+// also fits mirrored, which predicted nothing where the features are.
+TEST_F(PartPoseTest, PartNearTheViewsBorderIsMeasuredFromTheLeftImage) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  PartPoseEstimator estimator(cell_->hub(), registration(), models());
+  const Eigen::Vector3d hint = reference_truth_.translation();
+  std::uint64_t seed = 40;
+  for (const double aside : {-0.035, -0.03, -0.025}) {
+    const auto flange = cell_->flange_above(hint + Eigen::Vector3d(0, aside, 0));
+    const auto view = cell_->render(flange, {{&cell_->hub(), reference_truth_}}, ++seed);
+    const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+    ASSERT_TRUE(result.ok) << "camera " << aside * 1e3 << " mm aside: " << result.reason;
+    EXPECT_LT((result.object.in_base.translation() - reference_truth_.translation()).norm(), 1.5e-3)
+        << aside;
+    EXPECT_LT(rotation_error_deg(reference_truth_, result.object.in_base, 5), 0.3) << aside;
+  }
+}
+
 // A hub lying on its top face, as about half of a pile does.
 Eigen::Isometry3d upside_down(const Cell& c, double x, double y, double turn_deg) {
   return c.cell().bin.pose * Eigen::Translation3d(x, y, 0.047) *

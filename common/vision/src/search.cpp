@@ -54,7 +54,6 @@ constexpr double deg = CV_PI / 180;
 // a little lower there, so they keep candidates slightly below the final minimum.
 constexpr double top_level_slack = 0.1;
 constexpr double tracking_slack = 0.05;
-constexpr int max_candidates = 256;
 // Coarse peaks this far below the best angle at their position are dropped.
 constexpr float angle_peak_margin = 0.1f;
 constexpr float max_rigid_radius_px = 32;
@@ -84,6 +83,7 @@ void validate(const cv::Mat& image, const std::vector<ShapeModel>& models, const
   if (!(o.min_score > 0 && o.min_score <= 1)) fail("options.min_score: expected (0, 1]");
   if (!(o.max_overlap >= 0 && o.max_overlap <= 1)) fail("options.max_overlap: expected [0, 1]");
   if (o.num_matches < 0) fail("options.num_matches: expected >= 0");
+  if (o.max_candidates < 1) fail("options.max_candidates: expected >= 1");
   if (!(o.greediness >= 0 && o.greediness <= 1)) fail("options.greediness: expected [0, 1]");
   if (o.min_contrast < 0) fail("options.min_contrast: expected >= 0");
   if (!(o.max_tilt_deg >= 0 && o.max_tilt_deg <= 60))
@@ -446,7 +446,7 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
                     });
     if (near_better) continue;
     b.candidates.push_back(p);
-    if (b.candidates.size() - first == max_candidates) break;
+    if (b.candidates.size() - first == static_cast<std::size_t>(o.max_candidates)) break;
   }
 }
 
@@ -743,7 +743,8 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   }
   std::sort(b.candidates.begin(), b.candidates.end(),
             [](const Pose& a, const Pose& c) { return a.score > c.score; });
-  if (b.candidates.size() > max_candidates) b.candidates.resize(max_candidates);
+  const auto budget = static_cast<std::size_t>(options.max_candidates);
+  if (b.candidates.size() > budget) b.candidates.resize(budget);
 
   b.tracked.clear();
   for (Pose pose : b.candidates) {

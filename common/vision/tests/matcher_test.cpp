@@ -416,6 +416,26 @@ TEST(Search, SeveralInstancesAreAllFoundOnceSortedByScore) {
   }
 }
 
+TEST(Search, TheCandidateBudgetBoundsThePartsFollowedDownThePyramid) {
+  // Ten parts, two coarse candidates: at most two parts can come out, and those that do are
+  // placed as exactly as with the default budget (which finds all ten, tested above).
+  const auto truth = ten_parts();
+  const cv::Mat image = draw_parts({640, 480}, truth);
+  SearchOptions two;
+  two.max_candidates = 2;
+  const auto matches = find_shape_models(image, {model_a()}, two);
+  ASSERT_GE(matches.size(), 1u);
+  EXPECT_LE(matches.size(), 2u);
+  for (const auto& m : matches) {
+    const auto at = std::min_element(truth.begin(), truth.end(), [&](const Pose& a, const Pose& b) {
+      return position_error_px(m, a) < position_error_px(m, b);
+    });
+    EXPECT_LE(position_error_px(m, *at), position_bound_px)
+        << describe(m) << " / " << describe(*at);
+    EXPECT_LE(angle_error_deg(m.angle_deg, at->angle_deg), angle_bound_deg) << describe(m);
+  }
+}
+
 TEST(Search, OverlappingPartsAreBothKept) {
   // Two parts 55 px apart (radius 40): the second lies over the first and hides a quarter of
   // its rim. Their outlines only cross, so they share few edges.
@@ -708,6 +728,8 @@ TEST(Errors, BadSearchInputsNameTheArgument) {
   EXPECT_NE(with([](SearchOptions& o) { o.max_overlap = 2; }).find("max_overlap"),
             std::string::npos);
   EXPECT_NE(with([](SearchOptions& o) { o.num_matches = -1; }).find("num_matches"),
+            std::string::npos);
+  EXPECT_NE(with([](SearchOptions& o) { o.max_candidates = 0; }).find("max_candidates"),
             std::string::npos);
 }
 

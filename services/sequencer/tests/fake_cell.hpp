@@ -22,6 +22,7 @@ struct FakePart {
   int pose_from_view = 1;  // the first view (1: straight down) whose pose succeeds; 0: none
   std::string refusal;     // the planner's reason when it refuses the part ("" plans)
   bool slips = false;      // the gripper closes on nothing
+  std::vector<int> hidden_in_overviews;  // overviews (1: the first) that do not see it
 };
 
 struct Replies {
@@ -99,7 +100,12 @@ class FakeCell {
       out.header.cell_id = "cell-1";
       out.header.request_id = id;
       // Worst first: the sequencer ranks them itself.
+      ++overviews_;
       for (auto it = parts_.rbegin(); it != parts_.rend(); ++it) {
+        if (std::count(it->hidden_in_overviews.begin(), it->hidden_in_overviews.end(),
+                       overviews_)) {
+          continue;
+        }
         msg::Candidate k;
         k.id = it->id;
         k.part = "wheel_hub";
@@ -190,6 +196,7 @@ class FakeCell {
   std::uint32_t target_ = 0;
   std::uint32_t holding_ = 0;
   std::map<std::uint32_t, int> views_;  // fine captures per part
+  int overviews_ = 0;                   // overview captures so far
 };
 
 }  // namespace binpick::sequencer::testing

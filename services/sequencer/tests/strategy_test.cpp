@@ -6,6 +6,7 @@
 
 #include <deque>
 #include <fstream>
+#include <numbers>
 
 #include "binpick/config/config.hpp"
 #include "binpick/geometry/pose.hpp"
@@ -197,10 +198,11 @@ TEST(Strategy, EmptiesATwoPartBinAndSaysBinEmpty) {
     EXPECT_EQ(r.attempts, 1u);
     EXPECT_GE(r.finished_ns, r.started_ns);
   }
-  // Rescan after every pick: three overviews (two picks, then the empty bin).
+  // Rescan after every pick: three overviews (two picks, then the empty bin), and the empty
+  // bin confirmed from two tilted ones.
   EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
                           [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
-            3);
+            5);
   // Every robot command of a pick was journaled before it went out.
   for (const auto& e : h.journaled) {
     if (e.request_id == 0) continue;
@@ -222,6 +224,46 @@ TEST(Strategy, EmptiesATwoPartBinAndSaysBinEmpty) {
   int grasps = 0;
   for (const auto& c : h.sent_commands) grasps += has_kind(c, msg::WaypointKind::grasp);
   EXPECT_EQ(grasps, 2);
+}
+
+// A part the straight overview misses (here: the second overview's) is found from a tilted one;
+// the bin is empty only when the straight view and both tilted ones see nothing.
+TEST(Strategy, AnEmptyOverviewIsConfirmedFromTiltedViewsBeforeTheBinIsEmpty) {
+  FakeCell cell({{.id = 1, .score = 0.9}, {.id = 2, .score = 0.8, .hidden_in_overviews = {2}}});
+  Harness h;
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (2 picked)");
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{1, 2}));
+  // Overviews: 1 and 2 seen; none seen (2 hidden); 2 seen tilted, picked; none; none tilted
+  // twice.
+  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
+                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+            6);
+  // The tilted view looks at the bin floor's centre, 15 degrees about the camera's x.
+  const auto g = test_geometry();
+  const Tilt tilt{'x', 15 * std::numbers::pi / 180};
+  const Eigen::Isometry3d tilted = overview_view(g, &tilt);
+  const Eigen::Vector3d centre = g.overview_camera * Eigen::Vector3d(0, 0, g.overview_distance);
+  EXPECT_LT((tilted * Eigen::Vector3d(0, 0, g.overview_distance) - centre).norm(), 1e-12);
+  EXPECT_NEAR(Eigen::AngleAxisd(tilted.linear().transpose() * g.overview_camera.linear()).angle(),
+              tilt.angle, 1e-12);
+  EXPECT_TRUE(overview_view(g, nullptr).isApprox(g.overview_camera));
+  const Eigen::Isometry3d flange = flange_for_camera(g, tilted);
+  EXPECT_TRUE(std::any_of(h.sent_commands.begin(), h.sent_commands.end(), [&](const auto& c) {
+    return c.waypoints.size() == 1 &&
+           geometry::from_msg(c.waypoints[0].flange_pose).isApprox(flange, 1e-9);
+  })) << "the robot took the camera to the tilted overview";
+  // With empty_bin_views 0 the first empty overview ends the run.
+  Settings at_once;
+  at_once.empty_bin_views = 0;
+  FakeCell lone({{.id = 1, .score = 0.9}});
+  Harness h0(at_once);
+  h0.start(lone);
+  h0.run(lone);
+  EXPECT_EQ(std::count_if(lone.captures.begin(), lone.captures.end(),
+                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+            2);
 }
 
 TEST(Strategy, PoseFailureTiltsTheCameraThenTakesTheNextCandidate) {
@@ -582,6 +624,7 @@ rescan: when_spent
 max_picks: 7
 max_failed_overviews: 2
 max_fruitless_overviews: 1
+empty_bin_views: 1
 save_failures: false
 speeds: {travel: 0.3, pick: 0.1}
 autostart: false
@@ -594,12 +637,14 @@ autostart: false
   EXPECT_NEAR(s.tilts[1].angle, -20 * 3.14159265358979 / 180, 1e-12);
   EXPECT_EQ(s.rescan, Rescan::when_spent);
   EXPECT_EQ(s.max_picks, 7);
+  EXPECT_EQ(s.empty_bin_views, 1);
   EXPECT_FALSE(s.save_failures);
   EXPECT_EQ(s.pick_speed, 0.1);
   EXPECT_FALSE(s.autostart);
   EXPECT_EQ(load_settings("").tries, Settings{}.tries);
   for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
-                          "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n"}) {
+                          "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
+                          "tilts: [{axis: x, deg: 5}]\nempty_bin_views: 2\n"}) {
     EXPECT_THROW(load_settings(dir.write("bad.yaml", bad)), config::ConfigError) << bad;
   }
 }

@@ -93,6 +93,10 @@ struct SearchOptions {
   Polarity polarity = Polarity::use;
   // 0..1: how early a pose is dropped once it cannot reach min_score (1: fastest, may miss).
   double greediness = 0.9;
+  // Coarsest-level candidates followed down the pyramid, best first. On a pile of like parts
+  // (polarity ignored above all) clutter fills a small budget before every part's true pose
+  // is in it; each one more costs a tracking.
+  int max_candidates = 256;
   // > 0: the model may be seen as a plane tilted up to this much from the view it was
   // trained in (a part lying askew): the two finest levels then fit an affine map.
   double max_tilt_deg = 0;
