@@ -61,7 +61,10 @@ class Qos {
     dds_qset_ownership(
         qos_, p.ownership == Ownership::shared ? DDS_OWNERSHIP_SHARED : DDS_OWNERSHIP_EXCLUSIVE);
     if (writer) dds_qset_ownership_strength(qos_, p.ownership_strength);
-    if (p.history == History::keep_all) dds_qset_resource_limits(qos_, 5000, 10, 500);
+    // Instances without limit, as for keep_last (a PickRecord per pick is an instance).
+    if (p.history == History::keep_all) {
+      dds_qset_resource_limits(qos_, 5000, DDS_LENGTH_UNLIMITED, 500);
+    }
     // Plain XCDR1 only: what Fast DDS 2.9 speaks for @final types.
     const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
     dds_qset_data_representation(qos_, 1, &xcdr1);

@@ -94,10 +94,15 @@ void apply_common(const QosProfile& p, Qos& q) {
   }
   q.ownership().kind =
       p.ownership == Ownership::shared ? fdds::SHARED_OWNERSHIP_QOS : fdds::EXCLUSIVE_OWNERSHIP_QOS;
+  // Instances without limit (0): Fast DDS's default of 10 makes the 11th pick's PickRecord
+  // (keyed by pick) fail to write, and a reader drop it. Keep-all bounds the samples kept.
+  q.resource_limits().max_instances = 0;
   if (p.history == History::keep_all) {
     q.resource_limits().max_samples = 5000;
-    q.resource_limits().max_instances = 10;
     q.resource_limits().max_samples_per_instance = 500;
+  } else {
+    q.resource_limits().max_samples = 0;
+    q.resource_limits().max_samples_per_instance = p.depth;
   }
   q.endpoint().history_memory_policy = frtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   q.data_sharing().off();

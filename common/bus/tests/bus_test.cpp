@@ -92,6 +92,45 @@ TEST(Bus, KeyedStateKeepsTheLastSampleOfEachInstanceForLateJoiners) {
   EXPECT_EQ(last["detector-2"], 2u);
 }
 
+// A PickRecord per pick is an instance of its own: a shift's picks are far more than the
+// vendors' small default instance limits (Fast DDS: 10), and none may be refused or dropped.
+TEST(Bus, ManyInstancesOfAKeyedEventTopicAreAllWrittenAndReceived) {
+  const int domain = testkit::next_domain();
+  auto a = make_participant(domain, "a");
+  auto b = make_participant(domain, "b");
+  std::mutex mutex;
+  std::vector<std::uint64_t> got;
+  bus::Subscriber<msg::PickRecord> sub(b, bus::topics::pick_record,
+                                       {.on_data = [&](const msg::PickRecord& r) {
+                                         const std::lock_guard lock(mutex);
+                                         got.push_back(r.pick_id);
+                                       }});
+  bus::Publisher<msg::PickRecord> pub(a, bus::topics::pick_record);
+  ASSERT_TRUE(sub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return pub.matched() == 1; }));
+  constexpr std::uint64_t picks = 200;
+  for (std::uint64_t i = 1; i <= picks; ++i) {
+    msg::PickRecord r;
+    r.cell_id = "cell-a";
+    r.pick_id = i;
+    ASSERT_TRUE(pub.write(r)) << "pick " << i;
+  }
+  ASSERT_TRUE(eventually([&] {
+    const std::lock_guard lock(mutex);
+    return got.size() == picks;
+  })) << got.size()
+      << " of " << picks;
+  // A late joiner gets every instance's last record (transient_local).
+  auto c = make_participant(domain, "c");
+  bus::Subscriber<msg::PickRecord> late(c, bus::topics::pick_record);
+  std::size_t late_count = 0;
+  EXPECT_TRUE(eventually([&] {
+    late_count += late.take().size();
+    return late_count == picks;
+  })) << late_count
+      << " of " << picks;
+}
+
 TEST(Bus, TakeIntoReusesTheCallersSample) {
   const int domain = testkit::next_domain();
   auto p = make_participant(domain, "p");

@@ -15,32 +15,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
 
-// The part's taught face: the plane (normal +z) most of its features lie in, centred under
-// their centroid. A rigid 2D model fits one plane only: edges above or below it shift against
-// it by parallax when the part is tilted or off the optical axis (scenes.hpp), so the model
-// keeps this face's edges and the match's affine map follows this plane.
-Eigen::Vector3d face_centre(const sim::Part& part) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  double best_z = 0;
-  std::size_t best_count = 0, top = 0;
-  for (const auto& f : part.features) {
-    // Bottom-face features (normal -z) are not in the view the model is trained on.
-    if (f.normal.z() <= 0.999) continue;
-    sum += f.position;
-    ++top;
-    std::size_t count = 0;
-    for (const auto& g : part.features) {
-      count += g.normal.z() > 0.999 && std::abs(g.position.z() - f.position.z()) < 1e-5;
-    }
-    if (count > best_count) {
-      best_count = count;
-      best_z = f.position.z();
-    }
-  }
-  sum /= static_cast<double>(std::max<std::size_t>(1, top));
-  return {sum.x(), sum.y(), best_z};
-}
-
 // Centre of the part's bounding box in its xy plane: what segmenting it from above finds.
 Eigen::Vector2d outline_centre(const sim::Mesh& mesh) {
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = -lo;
@@ -112,7 +86,7 @@ TrainedModel train(const cv::Mat& image, const geometry::CameraModel& camera,
   out.registered.file = model_file;
   out.features = detail::results(measured);
   cv::Mat mask;
-  const Eigen::Vector3d face = face_centre(part.part);
+  const Eigen::Vector3d face = sim::taught_face_centre(part.part);
   if (!face_region(part.mesh, camera, part_in_camera, face.z(), options.face_margin_px,
                    image.size(), out.region, mask)) {
     out.reason = "the part's taught face is not in front of the camera or not in the image";
