@@ -63,5 +63,6 @@ transport:
   max_message_bytes: 65500
   fragment_bytes: 16000       # Cyclone DDSI fragment size
   writer_high_watermark_mib: 8  # Cyclone writer history cache high watermark
+  partition: ""               # of every writer and reader: cells on one domain keep apart
   writer_heartbeat_ms: 100    # Fast DDS reliable writers; a Cyclone volatile reader syncs
                               # on the first heartbeat and drops a frame in flight then

@@ -18,6 +18,8 @@
 #   BINPICK_CELL_DATA  the cell data folder of `binpick cell prepare` (calibration/, parts/);
 #                      default ../build/demo-cell-data
 #   BINPICK_DOMAIN     DDS domain (default 0)
+#   BINPICK_PARTITION  DDS partition of every writer and reader (default: the default one);
+#                      cells sharing a domain each take their own (deploy/two-cells)
 #   BINPICK_PEERS      unicast discovery peers, comma-separated (default: multicast discovery);
 #                      see deploy/discovery.md for a cell over several hosts
 #   BINPICK_CONTROLLER the gateway's TCP controller (default 127.0.0.1:30700: binpick-sim)
@@ -62,6 +64,7 @@ x-binpick: &binpick
   environment:
     BINPICK_PEERS: ${BINPICK_PEERS:-}
     BINPICK_INTERFACES: ${BINPICK_INTERFACES:-}
+    BINPICK_PARTITION: ${BINPICK_PARTITION:-}
   volumes:
     - ${BINPICK_CELL_DIR:-../config}:/etc/binpick:ro
     - ${BINPICK_CELL_DATA:-../build/demo-cell-data}/calibration:/var/lib/binpick/calibration:ro

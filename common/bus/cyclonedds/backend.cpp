@@ -61,10 +61,8 @@ class Qos {
     dds_qset_ownership(
         qos_, p.ownership == Ownership::shared ? DDS_OWNERSHIP_SHARED : DDS_OWNERSHIP_EXCLUSIVE);
     if (writer) dds_qset_ownership_strength(qos_, p.ownership_strength);
-    // Instances without limit, as for keep_last (a PickRecord per pick is an instance).
-    if (p.history == History::keep_all) {
-      dds_qset_resource_limits(qos_, 5000, DDS_LENGTH_UNLIMITED, 500);
-    }
+    // As Fast DDS's (backend.cpp there); keep-last is unlimited, as Cyclone's default.
+    if (p.history == History::keep_all) dds_qset_resource_limits(qos_, 5000, 10, 500);
     // Plain XCDR1 only: what Fast DDS 2.9 speaks for @final types.
     const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
     dds_qset_data_representation(qos_, 1, &xcdr1);
@@ -163,6 +161,18 @@ class ParticipantImpl {
       throw std::runtime_error("Cyclone DDS: cannot create a participant on domain " +
                                std::to_string(domain_id_) + ": " + error_text(participant_));
     }
+    // The partition is a publisher's and subscriber's: writers and readers hang below them.
+    dds_qos_t* qos = dds_create_qos();
+    const std::string& partition = options.qos.transport.partition;
+    if (!partition.empty()) dds_qset_partition1(qos, partition.c_str());
+    publisher_ = dds_create_publisher(participant_, qos, nullptr);
+    subscriber_ = dds_create_subscriber(participant_, qos, nullptr);
+    dds_delete_qos(qos);
+    if (publisher_ < 0 || subscriber_ < 0) {
+      dds_delete(participant_);
+      Domains::instance().release(domain_id_);
+      throw std::runtime_error("Cyclone DDS: cannot create publisher/subscriber");
+    }
   }
   ~ParticipantImpl() {
     dds_delete(participant_);
@@ -187,10 +197,14 @@ class ParticipantImpl {
     return topic;
   }
   dds_entity_t participant() const { return participant_; }
+  dds_entity_t publisher() const { return publisher_; }
+  dds_entity_t subscriber() const { return subscriber_; }
 
  private:
   int domain_id_;
   dds_entity_t participant_ = 0;
+  dds_entity_t publisher_ = 0;
+  dds_entity_t subscriber_ = 0;
   std::mutex mutex_;
   std::map<std::string, std::pair<const TypeSupport*, dds_entity_t>> topics_;
 };
@@ -203,7 +217,7 @@ class CycloneWriter final : public WriterImpl {
                 const QosProfile& qos)
       : type_(type), topic_(topic), c_sample_(type.c_size) {
     const Qos q(qos, true);
-    writer_ = dds_create_writer(p.participant(), p.topic(topic, type), q.get(), nullptr);
+    writer_ = dds_create_writer(p.publisher(), p.topic(topic, type), q.get(), nullptr);
     if (writer_ < 0) {
       throw std::runtime_error("Cyclone DDS: cannot create a writer on " + topic + ": " +
                                error_text(writer_));
@@ -250,7 +264,7 @@ class CycloneReader final : public ReaderImpl {
     dds_lset_subscription_matched(listener, &CycloneReader::on_matched);
     dds_lset_liveliness_changed(listener, &CycloneReader::on_liveliness);
     dds_lset_requested_deadline_missed(listener, &CycloneReader::on_deadline);
-    reader_ = dds_create_reader(p.participant(), p.topic(topic, type), q.get(), listener);
+    reader_ = dds_create_reader(p.subscriber(), p.topic(topic, type), q.get(), listener);
     dds_delete_listener(listener);
     if (reader_ < 0) {
       throw std::runtime_error("Cyclone DDS: cannot create a reader on " + topic + ": " +

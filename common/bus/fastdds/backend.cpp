@@ -94,14 +94,16 @@ void apply_common(const QosProfile& p, Qos& q) {
   }
   q.ownership().kind =
       p.ownership == Ownership::shared ? fdds::SHARED_OWNERSHIP_QOS : fdds::EXCLUSIVE_OWNERSHIP_QOS;
-  // Instances without limit (0): Fast DDS's default of 10 makes the 11th pick's PickRecord
-  // (keyed by pick) fail to write, and a reader drop it. Keep-all bounds the samples kept.
-  q.resource_limits().max_instances = 0;
   if (p.history == History::keep_all) {
+    // Bounded: Fast DDS refuses keep-all with unlimited instances but limited samples.
     q.resource_limits().max_samples = 5000;
+    q.resource_limits().max_instances = 10;
     q.resource_limits().max_samples_per_instance = 500;
   } else {
+    // Instances without limit (0): Fast DDS's default of 10 made the 11th pick's PickRecord
+    // (keyed by pick) fail to write, and a reader drop it.
     q.resource_limits().max_samples = 0;
+    q.resource_limits().max_instances = 0;
     q.resource_limits().max_samples_per_instance = p.depth;
   }
   q.endpoint().history_memory_policy = frtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
@@ -162,8 +164,14 @@ class ParticipantImpl {
       throw std::runtime_error("Fast DDS: cannot create a participant on domain " +
                                std::to_string(options.domain_id));
     }
-    publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
-    subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    fdds::PublisherQos publisher_qos = fdds::PUBLISHER_QOS_DEFAULT;
+    fdds::SubscriberQos subscriber_qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+    if (!t.partition.empty()) {
+      publisher_qos.partition().push_back(t.partition.c_str());
+      subscriber_qos.partition().push_back(t.partition.c_str());
+    }
+    publisher_ = participant_->create_publisher(publisher_qos);
+    subscriber_ = participant_->create_subscriber(subscriber_qos);
     if (publisher_ == nullptr || subscriber_ == nullptr) {
       throw std::runtime_error("Fast DDS: cannot create publisher/subscriber");
     }

@@ -78,6 +78,7 @@ TransportSettings read_transport(const config::Map& m) {
   t.writer_high_watermark_bytes = mib(m.get("writer_high_watermark_mib", std::int64_t{8}, 1, 1024));
   t.writer_heartbeat_ms =
       static_cast<std::uint32_t>(m.get("writer_heartbeat_ms", std::int64_t{100}, 10, 10000));
+  if (const auto v = m.optional("partition")) t.partition = v->as_string();
   return t;
 }
 
@@ -114,7 +115,7 @@ QosConfig load_qos_config(const std::string& path) {
     out.transport = read_transport(
         t->as_map({"interfaces", "peers", "max_participants_per_host", "shared_memory",
                    "shm_segment_mib", "socket_buffer_mib", "max_message_bytes", "fragment_bytes",
-                   "writer_high_watermark_mib", "writer_heartbeat_ms"}));
+                   "writer_high_watermark_mib", "writer_heartbeat_ms", "partition"}));
   }
   apply_environment(out.transport);
   return out;
@@ -123,6 +124,7 @@ QosConfig load_qos_config(const std::string& path) {
 void apply_environment(TransportSettings& transport) {
   if (const char* v = std::getenv("BINPICK_INTERFACES")) transport.interfaces = split_list(v);
   if (const char* v = std::getenv("BINPICK_PEERS")) transport.peers = split_list(v);
+  if (const char* v = std::getenv("BINPICK_PARTITION")) transport.partition = v;
   if (const char* v = std::getenv("BINPICK_SHM")) {
     const std::string text(v);
     if (text == "0" || text == "off" || text == "false") {

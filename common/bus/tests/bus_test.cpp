@@ -131,6 +131,39 @@ TEST(Bus, ManyInstancesOfAKeyedEventTopicAreAllWrittenAndReceived) {
       << " of " << picks;
 }
 
+// Two cells on one domain, each in its partition: a reader hears its own cell's writers only.
+TEST(Bus, ParticipantsInOtherPartitionsDoNotMatch) {
+  const int domain = testkit::next_domain();
+  const auto in_partition = [&](const std::string& name, const std::string& partition) {
+    auto qos = testkit::qos_config();
+    qos.transport.partition = partition;
+    return bus::Participant({.domain_id = domain, .name = name, .qos = qos});
+  };
+  auto cell1_writer = in_partition("w1", "cell-1");
+  auto cell1_reader = in_partition("r1", "cell-1");
+  auto cell2_reader = in_partition("r2", "cell-2");
+  auto no_partition = make_participant(domain, "r0");
+  bus::Publisher<msg::CycleEvent> pub(cell1_writer, bus::topics::cycle_event);
+  bus::Subscriber<msg::CycleEvent> same(cell1_reader, bus::topics::cycle_event);
+  bus::Subscriber<msg::CycleEvent> other(cell2_reader, bus::topics::cycle_event);
+  bus::Subscriber<msg::CycleEvent> none(no_partition, bus::topics::cycle_event);
+  ASSERT_TRUE(same.wait_for_matched(1, 10s));
+  msg::CycleEvent e;
+  e.pick_id = 7;
+  ASSERT_TRUE(pub.write(e));
+  std::vector<msg::CycleEvent> got;
+  ASSERT_TRUE(eventually([&] {
+    for (auto& s : same.take()) got.push_back(std::move(s));
+    return !got.empty();
+  }));
+  EXPECT_EQ(got[0].pick_id, 7u);
+  // Discovery has had its time (the same-partition reader matched and received).
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(pub.matched(), 1);
+  EXPECT_TRUE(other.take().empty());
+  EXPECT_TRUE(none.take().empty());
+}
+
 TEST(Bus, TakeIntoReusesTheCallersSample) {
   const int domain = testkit::next_domain();
   auto p = make_participant(domain, "p");

@@ -57,6 +57,7 @@ class NoEnvironmentOverrides {
   ScopedEnv interfaces_{"BINPICK_INTERFACES", std::nullopt};
   ScopedEnv peers_{"BINPICK_PEERS", std::nullopt};
   ScopedEnv shm_{"BINPICK_SHM", std::nullopt};
+  ScopedEnv partition_{"BINPICK_PARTITION", std::nullopt};
 };
 
 using binpick::testkit::TempDir;
@@ -120,6 +121,7 @@ TEST(ShippedQos, HasEveryProfileWithTheValuesOfTheFile) {
   EXPECT_EQ(t.fragment_bytes, 16000u);
   EXPECT_EQ(t.writer_high_watermark_bytes, 8u << 20);
   EXPECT_EQ(t.writer_heartbeat_ms, 100u);
+  EXPECT_EQ(t.partition, "") << "the default partition";
 }
 
 TEST(ShippedQos, UnknownProfileNameThrowsNamingIt) {
@@ -222,7 +224,7 @@ const BadQos bad_files[] = {
     {"unknown_transport_key", "  peers:", "  peer:", 15, "transport.peer",
      "unknown key (expected one of interfaces, peers, max_participants_per_host, "
      "shared_memory, shm_segment_mib, socket_buffer_mib, max_message_bytes, fragment_bytes, "
-     "writer_high_watermark_mib, writer_heartbeat_ms)"},
+     "writer_high_watermark_mib, writer_heartbeat_ms, partition)"},
     {"yaml_syntax_error", "    depth: 1\n", "    depth: 1\n      priority: 2\n", 10, "",
      "YAML syntax error: illegal map value"},
 };
@@ -290,6 +292,15 @@ TEST(ApplyEnvironment, ReplacesAddressListsFromCommaSeparatedValues) {
   EXPECT_EQ(t.interfaces, (std::vector<std::string>{"127.0.0.1", "127.0.0.21"}));
   // Empty items (stray commas) are dropped rather than handed to DDS as addresses.
   EXPECT_EQ(t.peers, (std::vector<std::string>{"127.0.0.22", "127.0.0.23"}));
+}
+
+TEST(ApplyEnvironment, PartitionComesFromTheVariable) {
+  const NoEnvironmentOverrides no_overrides;
+  const ScopedEnv partition("BINPICK_PARTITION", "cell-2");
+  TransportSettings t;
+  t.partition = "cell-1";
+  apply_environment(t);
+  EXPECT_EQ(t.partition, "cell-2");
 }
 
 TEST(ApplyEnvironment, EmptyVariableClearsTheList) {

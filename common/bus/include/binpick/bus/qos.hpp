@@ -43,6 +43,9 @@ struct TransportSettings {
   std::uint32_t fragment_bytes = 16000;                  // Cyclone DDSI fragment size
   std::uint32_t writer_high_watermark_bytes = 8u << 20;  // Cyclone WHC high watermark
   std::uint32_t writer_heartbeat_ms = 100;  // Fast DDS reliable writer heartbeat period
+  // The DDS partition of every writer and reader: cells sharing one domain keep apart on the
+  // wire (a writer and a reader match only in the same partition); empty: the default one.
+  std::string partition;
 };
 
 struct QosConfig {
@@ -59,7 +62,7 @@ QosConfig load_qos_config(const std::string& path);
 
 // Environment overrides, applied after the file: BINPICK_INTERFACES and BINPICK_PEERS
 // (comma-separated addresses, spaces ignored), BINPICK_SHM (0/off/false or 1/on/true;
-// anything else is ignored with a warning). Tests and containers use them.
+// anything else is ignored with a warning), BINPICK_PARTITION. Tests and containers use them.
 void apply_environment(TransportSettings& transport);
 
 // Where qos.yaml is looked for when no path is given: $BINPICK_QOS_FILE, then
