@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -341,7 +342,11 @@ int run(const CellRunOptions& o) {
       participant, bus::topics::robot_state, {.on_data = [&](const msg::RobotState& s) {
         if (s.cell_id != cell.cell_id) return;
         const std::lock_guard lock(seen.mutex);
-        if (s.fault && !seen.faulted && s.fault_reason.find("ollision") != std::string::npos) {
+        // The controller's reason says "COLLISION: ..." (sim), a real one may say "collision".
+        std::string reason = s.fault_reason;
+        std::transform(reason.begin(), reason.end(), reason.begin(),
+                       [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+        if (s.fault && !seen.faulted && reason.find("collision") != std::string::npos) {
           ++seen.collisions;
         }
         seen.faulted = s.fault;

@@ -24,8 +24,11 @@ const char* const settings_usage =
   max_picks: 0            end the run after this many placed parts (0: no limit)
   max_failed_overviews: 3     overviews in a row without Candidates before the run ends
   max_fruitless_overviews: 3  overviews in a row without a pick before "none pickable"
-  empty_bin_views: 2      an overview without candidates is repeated from this many of the
-                          tilts (about the bin floor's centre) before "bin empty"; 0: at once
+  tilted_overviews: 2     an overview without candidates is repeated from up to this many of
+                          the tilts (about the bin floor's centre) before "bin empty"
+  tilted_when_none_pickable: false  also before "none pickable" (pile untouched); reaches
+                          deeper, beside parts the detector missed: the planner cannot avoid
+                          those
   save_failures: true     frames and results of failed attempts under <data>/failures/
   speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
                           (0: the planner's own)
@@ -43,8 +46,8 @@ Settings load_settings(const std::string& path) {
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
       {"deadlines_s", "tries", "tilts", "max_candidates", "rescan", "max_picks",
-       "max_failed_overviews", "max_fruitless_overviews", "empty_bin_views", "save_failures",
-       "speeds", "autostart"});
+       "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
+       "tilted_when_none_pickable", "save_failures", "speeds", "autostart"});
   if (const auto v = top.optional("deadlines_s")) {
     const auto m = v->as_map({"move", "overview", "pose", "grasp", "state"});
     s.move_deadline = m.get("move", s.move_deadline, 0.01, 3600);
@@ -75,12 +78,13 @@ Settings load_settings(const std::string& path) {
       top.get("max_failed_overviews", std::int64_t{s.max_failed_overviews}, 1, 1000));
   s.max_fruitless_overviews = static_cast<int>(
       top.get("max_fruitless_overviews", std::int64_t{s.max_fruitless_overviews}, 1, 1000));
-  s.empty_bin_views =
-      static_cast<int>(top.get("empty_bin_views", std::int64_t{s.empty_bin_views}, 0, 100));
-  if (s.empty_bin_views > static_cast<int>(s.tilts.size())) {
-    top.required("empty_bin_views")
+  s.tilted_overviews =
+      static_cast<int>(top.get("tilted_overviews", std::int64_t{s.tilted_overviews}, 0, 100));
+  if (s.tilted_overviews > static_cast<int>(s.tilts.size())) {
+    top.required("tilted_overviews")
         .fail("more views than tilts (" + std::to_string(s.tilts.size()) + ")");
   }
+  s.tilted_when_none_pickable = top.get("tilted_when_none_pickable", s.tilted_when_none_pickable);
   s.save_failures = top.get("save_failures", s.save_failures);
   if (const auto v = top.optional("speeds")) {
     const auto m = v->as_map({"travel", "pick"});

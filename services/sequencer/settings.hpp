@@ -43,10 +43,15 @@ struct Settings {
   // Overviews in a row whose candidates all failed although the pile was touched (a missed
   // grasp): after this many the parts left are reported as not pickable.
   int max_fruitless_overviews = 3;
-  // An overview without candidates is looked at again from this many of `tilts` (the overview
-  // camera turned about its axis through the bin floor's centre) before the bin is reported
-  // empty: a part the straight view misses (a glint, a steep face) is not left behind.
-  int empty_bin_views = 2;
+  // An overview without candidates is looked at again from up to this many of `tilts` (the
+  // overview camera turned about its axis through the bin floor's centre) before the run ends
+  // "bin empty": parts the straight view misses (a glint, a steep face) are not left behind.
+  // Counted from the last placed part.
+  int tilted_overviews = 2;
+  // Also when an overview's candidates all failed with the pile untouched, before "none
+  // pickable". Off by default: it reaches deeper into the pile, beside parts the detector did
+  // not see, which the grasp planner cannot avoid (4 collision stops in 5 bins of 20 hubs).
+  bool tilted_when_none_pickable = false;
   bool save_failures = true;  // frames and results of failed attempts under failures/
   double travel_speed = 0.5;  // [m/s] moves to the overview and fine-search views
   double pick_speed = 0;      // [m/s] cap of the plan's waypoints; 0: the planner's speeds

@@ -366,7 +366,8 @@ void Strategy::begin_overview(Output& out, Now now, const Tilt* tilt) {
   c.waypoints.push_back(w);
   set_status(tilt ? "overview: moving to a tilted overview pose"
                   : "overview: moving to the overview pose");
-  event(out, "overview", tilt ? "tilted, to confirm an empty bin" : "", c.header.request_id);
+  event(out, "overview", tilt ? "tilted: another look before the run ends" : "",
+        c.header.request_id);
   issue(out, {.phase = Phase::to_overview, .id = c.header.request_id, .command = c}, now);
 }
 
@@ -531,14 +532,15 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   failed_overviews_ = 0;
   if (c.items.empty()) {
     event(out, "candidates", "none", overview_id_);
-    if (empty_views_ < settings_.empty_bin_views) {
-      begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(empty_views_++)]);
-      return out;
+    if (another_look()) {
+      begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(looks_++)]);
+    } else if (!unpickable_.empty()) {
+      end_run(out, "none_pickable", "parts left, none pickable: " + unpickable_);
+    } else {
+      end_run(out, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
     }
-    end_run(out, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
     return out;
   }
-  empty_views_ = 0;
   candidates_ = c.items;
   std::stable_sort(candidates_.begin(), candidates_.end(),
                    [](const auto& a, const auto& b) { return a.score > b.score; });
@@ -553,11 +555,21 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   return out;
 }
 
+bool Strategy::another_look() const {
+  return looks_ < std::min(settings_.tilted_overviews, static_cast<int>(settings_.tilts.size()));
+}
+
 void Strategy::next_candidate(Output& out, Now now) {
   pick_.reset();
   if (next_candidate_ >= candidates_.size()) {
     if (!picked_since_overview_) ++fruitless_overviews_;
-    // Nothing was touched since the overview: another look would see the same parts.
+    // Nothing was touched since the overview: the same look would see the same parts, a
+    // tilted one may see others.
+    if (!touched_ && settings_.tilted_when_none_pickable && another_look()) {
+      unpickable_ = refusal_summary();
+      begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(looks_++)]);
+      return;
+    }
     if (!touched_ || fruitless_overviews_ >= settings_.max_fruitless_overviews) {
       end_run(out, "none_pickable", "parts left, none pickable: " + refusal_summary());
       return;
@@ -756,6 +768,8 @@ void Strategy::segment_done(Output& out, Now now) {
   record.grasp_ms = compute_ms(p.pose_ns, p.plan_ns, p.grasp_ms);
   ++picked_;
   picked_since_overview_ = true;
+  looks_ = 0;
+  unpickable_.clear();
   fruitless_overviews_ = 0;
   std::ostringstream report;
   const auto& r = p.entry.record;

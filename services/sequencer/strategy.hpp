@@ -177,7 +177,9 @@ class Strategy {
   void start_run(Output& out, Now now);
   void robot_known(Output& out, Now now);
   void recover(Output& out, const PickEntry& open, Now now);
-  // `tilt`: a view that confirms an empty bin (null: the overview pose).
+  // Whether a tilted overview is left before the run ends (settings.tilted_overviews).
+  bool another_look() const;
+  // `tilt`: a tilted overview, another look before the run ends (null: the overview pose).
   void begin_overview(Output& out, Now now, const Tilt* tilt = nullptr);
   void overview_failed(Output& out, const std::string& why, Now now);
   void next_candidate(Output& out, Now now);
@@ -227,7 +229,10 @@ class Strategy {
   bool picked_since_overview_ = false;
   int failed_overviews_ = 0;
   int fruitless_overviews_ = 0;
-  int empty_views_ = 0;  // overviews in a row without candidates
+  int looks_ = 0;  // tilted overviews since the last placed part
+  // The failures of the last overview whose candidates all failed (since the last placed
+  // part): what "none pickable" reports when a tilted look then sees nothing.
+  std::string unpickable_;
   // This overview's failed picks by reason name (the planner's refusal, "pose_failed", ...).
   std::map<std::string, int> refusals_;
   int picked_ = 0;  // this run

@@ -349,7 +349,9 @@ TEST(SequencerNode, SavesTheFramesAndResultsOfFailedAttempts) {
   const int domain = testkit::next_domain();
   FakeCell cell({{.id = 1, .pose_from_view = 0}});
   Peers peers(domain, cell);
-  Sequencer seq(domain, data, test_settings());
+  auto settings = test_settings();
+  settings.tilted_overviews = 0;  // one overview: one pick's failures
+  Sequencer seq(domain, data, settings);
   ASSERT_TRUE(wait_until([&] { return peers.matched(); }, 10s));
   EXPECT_EQ(peers.control(msg::CellCommand::start), "started");
   ASSERT_TRUE(peers.saw("none_pickable"));
@@ -410,6 +412,7 @@ TEST(SequencerNode, ADeadPoseEstimatorCostsDeadlinesNotAHang) {
   auto settings = test_settings();
   settings.pose_deadline = 0.3;
   settings.tries = 2;
+  settings.tilted_overviews = 0;  // one overview: one candidate's deadlines
   Sequencer seq(domain, data, settings);
   ASSERT_TRUE(wait_until([&] { return peers.matched(); }, 10s));
   const auto start = std::chrono::steady_clock::now();

@@ -254,9 +254,9 @@ TEST(Strategy, AnEmptyOverviewIsConfirmedFromTiltedViewsBeforeTheBinIsEmpty) {
     return c.waypoints.size() == 1 &&
            geometry::from_msg(c.waypoints[0].flange_pose).isApprox(flange, 1e-9);
   })) << "the robot took the camera to the tilted overview";
-  // With empty_bin_views 0 the first empty overview ends the run.
+  // With tilted_overviews 0 the first empty overview ends the run.
   Settings at_once;
-  at_once.empty_bin_views = 0;
+  at_once.tilted_overviews = 0;
   FakeCell lone({{.id = 1, .score = 0.9}});
   Harness h0(at_once);
   h0.start(lone);
@@ -308,14 +308,36 @@ TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
   h.run(cell);
   EXPECT_EQ(h.strategy.mode(), Mode::finished);
   EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: flipped 1, on_edge 2");
+  // Nothing was touched: one overview, no grasp.
+  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
+                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+            1);
   ASSERT_EQ(h.records.size(), 3u);
   for (const auto& r : h.records) EXPECT_EQ(r.status, msg::Status::rejected);
   EXPECT_EQ(h.records[0].reason, "on_edge: near wall 2, neither approach clears it");
-  // Nothing was touched: one overview, no grasp.
   EXPECT_EQ(cell.captures.front().purpose, msg::CapturePurpose::overview);
   for (const auto& c : h.sent_commands) EXPECT_FALSE(has_kind(c, msg::WaypointKind::grasp));
   EXPECT_EQ(h.failures.size(), 3u);
   ASSERT_TRUE(h.failures[0].plan.has_value());
+}
+
+// tilted_when_none_pickable: a part the straight overview sees but cannot pick, while another
+// is seen only tilted: the tilted look finds it; "none pickable" at last, after two tilted
+// looks that pick nothing.
+TEST(Strategy, AllFailedTheTiltedOverviewFindsAnotherPart) {
+  FakeCell cell({{.id = 1, .score = 0.9, .refusal = "on_edge: near wall 1"},
+                 {.id = 2, .score = 0.8, .hidden_in_overviews = {1}}});
+  Settings s;
+  s.tilted_when_none_pickable = true;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2}));
+  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: on_edge 1");
+  // Overviews: straight (1 refused), tilted (2 picked), straight, tilted, tilted.
+  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
+                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+            5);
 }
 
 TEST(Strategy, DeadPoseEstimatorIsResentWithTheSameIdThenTheFailureBranch) {
@@ -325,6 +347,7 @@ TEST(Strategy, DeadPoseEstimatorIsResentWithTheSameIdThenTheFailureBranch) {
   s.tries = 3;
   s.pose_deadline = 2;
   s.tilts = {{'x', 0.26}};
+  s.tilted_overviews = 0;
   Harness h(s);
   h.start(cell);
   h.run(cell, 120);
@@ -624,7 +647,8 @@ rescan: when_spent
 max_picks: 7
 max_failed_overviews: 2
 max_fruitless_overviews: 1
-empty_bin_views: 1
+tilted_overviews: 1
+tilted_when_none_pickable: true
 save_failures: false
 speeds: {travel: 0.3, pick: 0.1}
 autostart: false
@@ -637,14 +661,15 @@ autostart: false
   EXPECT_NEAR(s.tilts[1].angle, -20 * 3.14159265358979 / 180, 1e-12);
   EXPECT_EQ(s.rescan, Rescan::when_spent);
   EXPECT_EQ(s.max_picks, 7);
-  EXPECT_EQ(s.empty_bin_views, 1);
+  EXPECT_EQ(s.tilted_overviews, 1);
+  EXPECT_TRUE(s.tilted_when_none_pickable);
   EXPECT_FALSE(s.save_failures);
   EXPECT_EQ(s.pick_speed, 0.1);
   EXPECT_FALSE(s.autostart);
   EXPECT_EQ(load_settings("").tries, Settings{}.tries);
   for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
                           "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
-                          "tilts: [{axis: x, deg: 5}]\nempty_bin_views: 2\n"}) {
+                          "tilts: [{axis: x, deg: 5}]\ntilted_overviews: 2\n"}) {
     EXPECT_THROW(load_settings(dir.write("bad.yaml", bad)), config::ConfigError) << bad;
   }
 }
