@@ -59,27 +59,17 @@ Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::ui
                       .square_m = world->target_square,
                       .pose = geometry::from_msg(world->target_pose)});
   }
-  const Eigen::Isometry3d left_pose = flange * rig_.left_in_flange;
-  const Eigen::Isometry3d right_pose = left_pose * rig_.right_in_left;
-
-  const double floor_distance = (left_pose.translation() - cell_.bin.pose.translation()).norm();
-  auto options = scene_.options(look ? look->part.look : sim::Look{}, floor_distance);
-  // A printed target is matte; the renderer's one highlight setting would wash its dark
-  // squares out to mid grey.
-  if (!boards.empty()) options.specular = 0;
   if (!renderer_) renderer_ = std::make_unique<render::Renderer>();
-  Images out;
   try {
-    options.noise_seed = seed * 2;
-    out.left = renderer_->render(rig_.left, left_pose, meshes, boards, options).grey;
-    if (stereo) {
-      options.noise_seed = seed * 2 + 1;
-      out.right = renderer_->render(rig_.right, right_pose, meshes, boards, options).grey;
-    }
+    auto pair = scene_.render_stereo(*renderer_, rig_, flange, meshes,
+                                     look ? look->part.look : sim::Look{}, seed, boards, stereo);
+    Images out;
+    out.left = std::move(pair.left);
+    out.right = std::move(pair.right);
+    return out;
   } catch (const std::invalid_argument& e) {
     throw CaptureError(std::string("render: ") + e.what());
   }
-  return out;
 }
 
 }  // namespace binpick::camera

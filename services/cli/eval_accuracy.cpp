@@ -175,8 +175,7 @@ class SimCamera {
  public:
   SimCamera(const cell::CellConfig& cell, const sim::PartModel& part,
             const Eigen::Isometry3d& part_in_base)
-      : cell_(cell),
-        rig_(geometry::perturbed_rig(cell.nominal_rig, cell.sim.rig_perturbation, cell.sim.seed)),
+      : rig_(geometry::perturbed_rig(cell.nominal_rig, cell.sim.rig_perturbation, cell.sim.seed)),
         part_(part),
         scene_(cell) {
     meshes_ = scene_.bin();
@@ -187,20 +186,15 @@ class SimCamera {
   // The pair with the flange truly at `flange`, stamped with the flange pose `reported`.
   pose::StereoView capture(const Eigen::Isometry3d& flange, const Eigen::Isometry3d& reported,
                            std::uint64_t seed) {
-    const Eigen::Isometry3d left = flange * rig_.left_in_flange;
-    auto options =
-        scene_.options(part_.part.look, (left.translation() - cell_.bin.pose.translation()).norm());
+    auto pair = scene_.render_stereo(renderer_, rig_, flange, meshes_, part_.part.look, seed);
     pose::StereoView view;
     view.flange_in_base = reported;
-    options.noise_seed = 2 * seed;
-    view.left = renderer_.render(rig_.left, left, meshes_, {}, options).grey;
-    options.noise_seed = 2 * seed + 1;
-    view.right = renderer_.render(rig_.right, left * rig_.right_in_left, meshes_, {}, options).grey;
+    view.left = std::move(pair.left);
+    view.right = std::move(pair.right);
     return view;
   }
 
  private:
-  const cell::CellConfig& cell_;
   geometry::StereoRig rig_;
   const sim::PartModel& part_;
   render::CellScene scene_;

@@ -63,16 +63,11 @@ class Cell {
     std::uint16_t id = 1;
     for (const auto& p : parts)
       meshes.push_back({&p.model->mesh, p.pose, id++, p.model->part.look.albedo});
-    const Eigen::Isometry3d left = flange * true_rig_.left_in_flange;
-    const Eigen::Isometry3d right = left * true_rig_.right_in_left;
-    auto options =
-        scene_.options(hub_.part.look, (left.translation() - cell_.bin.pose.translation()).norm());
+    auto pair = scene_.render_stereo(renderer_, true_rig_, flange, meshes, hub_.part.look, seed);
     StereoView view;
     view.flange_in_base = flange;
-    options.noise_seed = 2 * seed;
-    view.left = renderer_.render(true_rig_.left, left, meshes, {}, options).grey;
-    options.noise_seed = 2 * seed + 1;
-    view.right = renderer_.render(true_rig_.right, right, meshes, {}, options).grey;
+    view.left = std::move(pair.left);
+    view.right = std::move(pair.right);
     return view;
   }
 

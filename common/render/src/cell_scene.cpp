@@ -30,4 +30,24 @@ RenderOptions CellScene::options(const sim::Look& look, double floor_distance_m)
   return o;
 }
 
+CellScene::StereoImages CellScene::render_stereo(Renderer& renderer, const geometry::StereoRig& rig,
+                                                 const Eigen::Isometry3d& flange,
+                                                 const std::vector<MeshInstance>& meshes,
+                                                 const sim::Look& look, std::uint64_t seed,
+                                                 const std::vector<Chessboard>& boards,
+                                                 bool with_right) const {
+  const Eigen::Isometry3d left_pose = flange * rig.left_in_flange;
+  auto o = options(look, (left_pose.translation() - cell_.bin.pose.translation()).norm());
+  // The renderer's one highlight setting would wash a printed target's dark squares out.
+  if (!boards.empty()) o.specular = 0;
+  StereoImages out;
+  o.noise_seed = 2 * seed;
+  out.left = renderer.render(rig.left, left_pose, meshes, boards, o).grey;
+  if (with_right) {
+    o.noise_seed = 2 * seed + 1;
+    out.right = renderer.render(rig.right, left_pose * rig.right_in_left, meshes, boards, o).grey;
+  }
+  return out;
+}
+
 }  // namespace binpick::render

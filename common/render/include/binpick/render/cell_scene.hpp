@@ -30,6 +30,19 @@ class CellScene {
   // times the cell's exposure setting.
   RenderOptions options(const sim::Look& look, double floor_distance_m) const;
 
+  // What `rig` sees with its flange at `flange` (the left camera at flange × left_in_flange,
+  // the right at left × right_in_left): grey images with options() for `look` at the left
+  // camera's distance from the bin floor, noise seeds 2·seed and 2·seed + 1. The right image
+  // is left empty unless `with_right`. A chessboard is matte: with boards, no highlight.
+  struct StereoImages {
+    cv::Mat left, right;  // CV_8UC1
+  };
+  StereoImages render_stereo(Renderer& renderer, const geometry::StereoRig& rig,
+                             const Eigen::Isometry3d& flange,
+                             const std::vector<MeshInstance>& meshes, const sim::Look& look,
+                             std::uint64_t seed, const std::vector<Chessboard>& boards = {},
+                             bool with_right = true) const;
+
  private:
   cell::CellConfig cell_;
   std::vector<sim::Mesh> meshes_;
