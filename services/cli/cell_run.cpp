@@ -33,6 +33,7 @@
 #include "binpick/scenes/scenes.hpp"
 #include "binpick/sim/part.hpp"
 #include "cell_processes.hpp"
+#include "summary_stats.hpp"
 
 namespace binpick::cli {
 namespace {
@@ -112,25 +113,6 @@ struct Observed {
   int collisions = 0;
   std::optional<msg::CycleEvent> end;
 };
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto n = v.size();
-  return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-}
-
-double max_of(const std::vector<double>& v) {
-  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
-}
-
-std::string fixed(double v, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
 
 // "parts left, none pickable: flipped 2, on_edge 1; pose_failed 1" -> {flipped: 2, ...}.
 std::map<std::string, int> reason_counts(const std::string& detail) {

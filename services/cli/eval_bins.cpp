@@ -1,7 +1,6 @@
 #include "eval_bins.hpp"
 
 #include <algorithm>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -14,6 +13,7 @@
 #include "binpick/config/config.hpp"
 #include "cell_run.hpp"
 #include "plot.hpp"
+#include "summary_stats.hpp"
 
 namespace binpick::cli {
 namespace {
@@ -28,27 +28,10 @@ struct EvalBinsOptions {
   std::string plot_path;
 };
 
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-double max_of(const std::vector<double>& v) {
-  return v.empty() ? 0 : *std::max_element(v.begin(), v.end());
-}
-
 void add_counts(json& total, const json& counts) {
   for (const auto& [reason, count] : counts.items()) {
     total[reason] = total.value(reason, 0) + count.get<int>();
   }
-}
-
-std::string fixed(double v, int decimals) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.*f", decimals, v);
-  return text;
 }
 
 // The bins' summaries (each as `cell run --json` writes it, with "seed") into the totals.

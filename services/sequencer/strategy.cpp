@@ -532,9 +532,8 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   failed_overviews_ = 0;
   if (c.items.empty()) {
     event(out, "candidates", "none", overview_id_);
-    if (another_look()) {
-      begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(looks_++)]);
-    } else if (!unpickable_.empty()) {
+    if (look_again(out, now)) return out;
+    if (!unpickable_.empty()) {
       end_run(out, "none_pickable", "parts left, none pickable: " + unpickable_);
     } else {
       end_run(out, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
@@ -555,8 +554,12 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   return out;
 }
 
-bool Strategy::another_look() const {
-  return looks_ < std::min(settings_.tilted_overviews, static_cast<int>(settings_.tilts.size()));
+bool Strategy::look_again(Output& out, Now now) {
+  if (looks_ >= std::min(settings_.tilted_overviews, static_cast<int>(settings_.tilts.size()))) {
+    return false;
+  }
+  begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(looks_++)]);
+  return true;
 }
 
 void Strategy::next_candidate(Output& out, Now now) {
@@ -565,10 +568,13 @@ void Strategy::next_candidate(Output& out, Now now) {
     if (!picked_since_overview_) ++fruitless_overviews_;
     // Nothing was touched since the overview: the same look would see the same parts, a
     // tilted one may see others.
-    if (!touched_ && settings_.tilted_when_none_pickable && another_look()) {
-      unpickable_ = refusal_summary();
-      begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(looks_++)]);
-      return;
+    if (!touched_ && settings_.tilted_when_none_pickable) {
+      // The look clears this overview's refusals: what it failed on is kept for the report.
+      const std::string failed = refusal_summary();
+      if (look_again(out, now)) {
+        unpickable_ = failed;
+        return;
+      }
     }
     if (!touched_ || fruitless_overviews_ >= settings_.max_fruitless_overviews) {
       end_run(out, "none_pickable", "parts left, none pickable: " + refusal_summary());

@@ -177,8 +177,9 @@ class Strategy {
   void start_run(Output& out, Now now);
   void robot_known(Output& out, Now now);
   void recover(Output& out, const PickEntry& open, Now now);
-  // Whether a tilted overview is left before the run ends (settings.tilted_overviews).
-  bool another_look() const;
+  // The next tilted overview before the run ends (settings.tilted_overviews); false when none
+  // is left.
+  bool look_again(Output& out, Now now);
   // `tilt`: a tilted overview, another look before the run ends (null: the overview pose).
   void begin_overview(Output& out, Now now, const Tilt* tilt = nullptr);
   void overview_failed(Output& out, const std::string& why, Now now);
