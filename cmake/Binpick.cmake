@@ -49,8 +49,9 @@ function(binpick_add_executable name)
 endfunction()
 
 # DDS domain ids for tests, handed out here so that no two tests share one and ctest can
-# run them in parallel. 0 is left for real cells; ids above 232 overflow the port range.
-set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN 100)
+# run them in parallel. 0-9 are left for real cells; ids above 232 overflow the port range
+# (the last id handed out is checked at the end of the top CMakeLists.txt).
+set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN 10)
 
 # binpick_add_test(name SOURCES ... [LIBS ...] LABELS unit|integration|fault
 #                  [NEUTRAL] [CROSS] [DOMAINS n] [TIMEOUT s])

@@ -27,6 +27,11 @@ profiles:
     history: keep_last
     depth: 16
     durability: volatile
+    # Hot standby (a second detector or pose-estimator, --instance <service>-2) runs shared:
+    # both answer, the first reply of a request id is used, a death costs nothing. Exclusive
+    # (liveliness_lease_ms: 1000, ownership_strength per writer) drops the standby's reply to
+    # the request in flight, and Fast DDS 2.9 readers hand over only at the dead participant's
+    # lease, 10-20 s (tests/bus/ownership_test.cpp).
     ownership: shared
   state:      # RobotState, ServiceStatus (keyed: one sample per instance)
     reliability: reliable
@@ -57,7 +62,13 @@ transport:
   interfaces: []              # addresses to bind, e.g. [127.0.0.1]; empty: all
   peers: []                   # unicast discovery peers; empty: multicast discovery
   max_participants_per_host: 32
-  shared_memory: true         # Fast DDS shm transport between processes of one host
+  # Fast DDS shm transport between processes of one host: off. Fast DDS 2.9 (Debian 12) lets
+  # a restarted process reopen the shm port of the one it replaces after a SIGKILL while its
+  # peers keep writing into the old segment: the new process never hears them (seen here: a
+  # restarted robot gateway got no RobotCommand for 90 s; eProsima/Fast-DDS#2811, #5053).
+  # Over loopback UDP with these buffers frames are as fast (bench transport, 2 cores:
+  # 614,400 B median 0.67-0.79 ms without, 0.68 ms with; 4,608,000 B 6.3-6.8 vs 6.8-7.1 ms).
+  shared_memory: false
   shm_segment_mib: 32
   socket_buffer_mib: 4        # needs net.core.rmem_max >= this (deploy/cell deps raises it)
   max_message_bytes: 65500

@@ -33,7 +33,8 @@
 #    set it. `deploy/cell deps` raises it on the host; or
 #    `sysctl -w net.core.rmem_max=8388608 net.core.wmem_max=8388608` (+ /etc/sysctl.d/ to keep).
 #    Below it, the services shrink their buffers with a warning and large frames get slow.
-#  - Fast DDS's shared-memory transport between containers needs one IPC namespace and one
+#  - Fast DDS's shared-memory transport (off in config/qos.yaml; BINPICK_SHM=1 turns it on)
+#    between containers needs one IPC namespace and one
 #    /dev/shm: `ipc: host` gives both (a container's own /dev/shm is 64 MB by default; with
 #    ipc: host shm_size does not apply). A SIGKILLed Fast DDS process leaves
 #    /dev/shm/fastrtps_* behind; a restart loop fills /dev/shm. `fastdds shm clean` on the host

@@ -1,5 +1,6 @@
 #include "camera_node.hpp"
 
+#include <algorithm>
 #include <chrono>
 
 #include "binpick/geometry/pose.hpp"
@@ -21,6 +22,8 @@ msg::Image to_image(const cv::Mat& grey) {
   }
   return image;
 }
+
+constexpr std::chrono::milliseconds kFirstStateWait{3000};
 
 }  // namespace
 
@@ -96,7 +99,11 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
   std::optional<msg::RobotState> robot;
   {
     std::unique_lock lock(mutex_);
-    robot_changed_.wait_for(lock, settings_.state_wait, [&] {
+    // A camera just (re)started waits longer for its first RobotState: discovery of the
+    // gateway can take a second or two.
+    const auto wait =
+        robot_ ? settings_.state_wait : std::max(settings_.state_wait, kFirstStateWait);
+    robot_changed_.wait_for(lock, wait, [&] {
       return !state_problem(robot_, service::now_ns(), settings_.max_state_age);
     });
     robot = robot_;

@@ -5,7 +5,7 @@ binpick_find_opencv(imgproc)
 binpick_find_opencv(calib3d)
 binpick_add_executable(binpick SOURCES main.cpp bench_transport.cpp sim_render.cpp bench_detector.cpp
   pattern_verbs.cpp calibrate_verbs.cpp cell_processes.cpp cell_prepare.cpp cell_run.cpp
-  cell_control_verbs.cpp health_verb.cpp eval_accuracy.cpp eval_bins.cpp plot.cpp
+  cell_control_verbs.cpp health_verb.cpp eval_accuracy.cpp eval_bins.cpp eval_chaos.cpp fault_injection.cpp plot.cpp
   LIBS binpick_process binpick_cell binpick_render binpick_scenes binpick_vision binpick_calib
     binpick_pose opencv::imgproc opencv::imgcodecs opencv::calib3d
     nlohmann_json::nlohmann_json)

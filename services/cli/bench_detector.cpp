@@ -45,6 +45,8 @@ constexpr double scale_spread = 0.10;
 constexpr double pile_scale_min = 0.97;
 constexpr double pile_scale_max = 1.25;
 constexpr int pile_max_candidates = 512;
+// Such a part also scores lower on the coarse levels than it will at the end.
+constexpr double pile_coarse_score_slack = 0.15;
 
 const char* const part_names[] = {"wheel_hub", "brake_disc", "connecting_rod"};
 
@@ -511,6 +513,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
   pile.scale_max = pile_scale_max;
   pile.polarity = vision::Polarity::ignore;
   pile.max_candidates = pile_max_candidates;
+  pile.coarse_score_slack = pile_coarse_score_slack;
 
   // [method][part]
   std::map<std::string, std::vector<Tally>> tallies;
@@ -519,7 +522,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
   }
   // gpm on the peers' scenes only, for a like-for-like comparison.
   std::vector<Tally> gpm_on_guil(part_count), gpm_on_template(part_count);
-  std::vector<std::string> failures;
+  std::vector<std::string> failures, pile_failures;
   double scene_ms_total = 0;
 
   for (int i = 0; i < o.scenes; ++i) {
@@ -551,7 +554,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     const auto gpm = run_gpm("gpm", search, &failures);
     const auto drawn = matches;  // by --save
     const auto gpm_scaled = run_gpm("gpm_scaled", scaled, nullptr);
-    const auto gpm_pile = run_gpm("gpm_pile", pile, nullptr);
+    const auto gpm_pile = run_gpm("gpm_pile", pile, &pile_failures);
     std::fprintf(stderr,
                  "  gpm: %d/%d found, %d false, %.1f ms (scale +-10 %%: %d found, %.1f ms; pile "
                  "search: %d found, %d false, %.1f ms)\n",
@@ -672,6 +675,10 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     std::printf("gpm misses and false positives (%zu):\n", failures.size());
     for (const auto& f : failures) std::printf("  %s\n", f.c_str());
   }
+  if (!pile_failures.empty()) {
+    std::printf("gpm_pile misses and false positives (%zu):\n", pile_failures.size());
+    for (const auto& f : pile_failures) std::printf("  %s\n", f.c_str());
+  }
   const double total_s = ms_since(bench_start) / 1000;
   std::printf("took %.0f s (scene piling, rendering and truth %.0f s)\n", total_s,
               scene_ms_total / 1000);
@@ -697,6 +704,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     pile_json["scale_min"] = pile_scale_min;
     pile_json["scale_max"] = pile_scale_max;
     pile_json["max_candidates"] = pile_max_candidates;
+    pile_json["coarse_score_slack"] = pile_coarse_score_slack;
     methods["gpm"]["pile"] = pile_json;
     json planar_parts;
     for (std::size_t p = 0; p < part_count; ++p) {

@@ -18,6 +18,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -97,6 +98,12 @@ struct Attach {
   Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
 };
 
+// A record published again (a restarted sequencer's last one) has a new header, nothing else.
+bool same_record(msg::PickRecord a, const msg::PickRecord& b) {
+  a.header = b.header;
+  return a == b;
+}
+
 struct PickLine {
   msg::PickRecord record;
   std::optional<scenes::PoseError> error;
@@ -106,9 +113,13 @@ struct PickLine {
 struct Observed {
   std::mutex mutex;
   std::map<std::uint64_t, PickLine> picks;  // by pick_id: a resent record replaces
+  int conflicting_records = 0;              // a pick_id's record published again, changed
   std::vector<std::uint64_t> printed;
   std::vector<Attach> attaches;
   std::optional<msg::sim::World> last_world;
+  std::set<int> grasped_parts;  // every part the gripper ever took
+  std::set<int> placed_parts;   // the parts that left the bin
+  int double_grasps = 0;        // a part taken again after it had been taken
   bool faulted = false;
   int collisions = 0;
   std::optional<msg::CycleEvent> end;
@@ -149,6 +160,12 @@ struct Summary {
   std::string outcome;
   std::string detail;
   nlohmann::json picks = nlohmann::json::array();  // a record per pick, in pick order
+  // What the sim saw against what the bus was told: every part that left the bin has
+  // exactly one ok PickRecord, and no part was grasped twice.
+  int picks_lost = 0;
+  int picks_duplicated = 0;
+  int double_grasps = 0;
+  std::optional<FaultReport> faults;  // when faults were injected
 };
 
 // One pick of the summary's "picks": times in seconds from the run's first pick start.
@@ -177,7 +194,7 @@ nlohmann::json pick_json(const PickLine& line, std::int64_t run_start_ns) {
 // "failures": {reason: count}, "collisions", "pose_error_mm": {"median", "max"},
 // "pose_error_deg": {...}, "stage_ms": {"detect", "pose", "grasp"}, "cycle_s": {"median"}}.
 void write_json(const std::string& path, const Summary& s) {
-  const nlohmann::json j = {
+  nlohmann::json j = {
       {"parts", s.parts},
       {"picked", s.picked},
       {"not_pickable", s.not_pickable},
@@ -194,7 +211,21 @@ void write_json(const std::string& path, const Summary& s) {
       {"left_in_bin", s.left_in_bin},
       {"outcome", s.outcome},
       {"detail", s.detail},
+      {"picks_lost", s.picks_lost},
+      {"picks_duplicated", s.picks_duplicated},
+      {"double_grasps", s.double_grasps},
       {"picks", s.picks}};
+  if (s.faults) {
+    const auto& f = *s.faults;
+    j["faults"] = {
+        {"kills", f.kills},
+        {"freezes", f.freezes},
+        {"link_cuts", f.link_cuts},
+        {"not_fired", f.not_fired},
+        {"injected", f.injected},
+        {"recovery_s", {{"median", median(f.recovery_s)}, {"max", max_of(f.recovery_s)}}},
+        {"unrecovered", f.unrecovered}};
+  }
   std::ofstream out(path);
   out << j.dump(2) << "\n";
   if (!out) throw std::runtime_error(path + ": cannot write the JSON summary");
@@ -202,7 +233,7 @@ void write_json(const std::string& path, const Summary& s) {
 
 std::vector<std::string> service_args(const std::string& service, const CellRunOptions& o,
                                       const cell::CellConfig& cell, const std::string& cell_path,
-                                      const fs::path& data, int sim_port) {
+                                      const fs::path& data, int sim_port, int gateway_port) {
   std::vector<std::string> a = {"--cell",      cell_path,  "--domain", std::to_string(o.domain),
                                 "--log-level", o.log_level};
   if (service == "sim") {
@@ -215,7 +246,7 @@ std::vector<std::string> service_args(const std::string& service, const CellRunO
   if (service == "robot-gateway") {
     a.insert(a.end(), {"--journal", (data / "journal" / "robot-gateway.journal").string()});
     if (cell.controller.sim) {
-      a.insert(a.end(), {"--controller", "127.0.0.1:" + std::to_string(sim_port)});
+      a.insert(a.end(), {"--controller", "127.0.0.1:" + std::to_string(gateway_port)});
     } else if (!cell.controller.serial.empty()) {
       a.insert(a.end(), {"--serial", cell.controller.serial, "--baud",
                          std::to_string(cell.controller.baud)});
@@ -260,12 +291,24 @@ std::optional<scenes::PoseError> score(const msg::PickRecord& record,
   return std::nullopt;
 }
 
+// A simulated cell starts with a new world each run: a pick the last run's journals left open
+// names parts that are not there. They are kept in <journal>/previous-run/, for a look.
+void keep_aside_journals(const fs::path& folder) {
+  const auto previous = folder / "previous-run";
+  fs::create_directories(previous);
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    if (entry.is_regular_file()) fs::rename(entry.path(), previous / entry.path().filename());
+  }
+}
+
+std::string cell_file(const CellRunOptions& o) {
+  return o.cell_path.empty() ? config::default_config_path("cell.yaml") : o.cell_path;
+}
+
 int run(const CellRunOptions& o) {
-  const auto cell_path =
-      o.cell_path.empty() ? config::default_config_path("cell.yaml") : o.cell_path;
+  const auto cell_path = cell_file(o);
   const auto cell = cell::load_cell_config(cell_path);
-  const fs::path data =
-      o.data_folder.empty() ? fs::path(cell.data_folder) : fs::path(o.data_folder);
+  const fs::path data = cell_data_folder(o);
   const cell::CellData cell_data(data);
   // The preparatory stage must have run: say so before anything starts.
   for (const auto& file : {cell_data.stereo_file(), cell_data.hand_eye_file()}) {
@@ -280,16 +323,27 @@ int run(const CellRunOptions& o) {
 
   std::vector<process::Program> programs;
   const int sim_port = cell.controller.sim ? free_tcp_port() : 0;
+  const bool cuts_link = std::any_of(o.faults.begin(), o.faults.end(), [](const FaultSpec& f) {
+    return f.action == FaultSpec::Action::cut_link;
+  });
+  if (cuts_link && !cell.controller.sim) {
+    throw SetupError("--cut-link: only the sim's controller link can be cut");
+  }
+  // The gateway reaches the sim through the relay that cuts the link.
+  std::optional<LinkRelay> relay;
+  if (cuts_link) relay.emplace(sim_port);
+  const int gateway_port = relay ? relay->port() : sim_port;
   const auto logs = data / "logs";
   fs::create_directories(logs);
   fs::create_directories(data / "journal");
+  if (cell.controller.sim) keep_aside_journals(data / "journal");
   for (const auto& service : services) {
     if (service == "sim" && !cell.controller.sim) continue;
     const auto it = o.flavours.find(service);
     const auto flavour =
         it == o.flavours.end() ? std::string(bus::Participant::vendor()) : it->second;
     Command command{executable(service, flavour).string(),
-                    service_args(service, o, cell, cell_path, data, sim_port)};
+                    service_args(service, o, cell, cell_path, data, sim_port, gateway_port)};
     if (const auto ns = o.netns.find(service); ns != o.netns.end()) {
       command = in_network_namespace(ns->second, command);
     }
@@ -297,9 +351,19 @@ int run(const CellRunOptions& o) {
                         .path = command.path,
                         .args = command.args,
                         .log_file = (logs / (service + ".log")).string()});
+    if (o.standby.count(service) != 0) {
+      // Hot standby (DESIGN §6): a second instance answers every request too; the first
+      // reply of a request id is used, so the one that dies costs nothing.
+      auto second = programs.back();
+      second.name = service + "-2";
+      second.args.insert(second.args.end(), {"--instance", second.name});
+      second.log_file = (logs / (second.name + ".log")).string();
+      programs.push_back(std::move(second));
+    }
   }
 
   Observed seen;
+  FaultInjector injector(o.faults, o.chaos, o.fault_timing, relay ? &*relay : nullptr);
   // A sequencer republishes the last record of an earlier run at start-up: not this run's.
   const std::int64_t run_started_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                                           std::chrono::system_clock::now().time_since_epoch())
@@ -311,12 +375,17 @@ int run(const CellRunOptions& o) {
       participant, bus::topics::pick_record, {.on_data = [&](const msg::PickRecord& r) {
         if (r.cell_id != cell.cell_id || r.finished_ns < run_started_ns) return;
         const std::lock_guard lock(seen.mutex);
+        if (const auto it = seen.picks.find(r.pick_id);
+            it != seen.picks.end() && !same_record(it->second.record, r)) {
+          ++seen.conflicting_records;
+        }
         seen.picks[r.pick_id] = {
             r, r.status == msg::Status::ok ? score(r, seen.attaches, symmetry) : std::nullopt};
       }});
   bus::Subscriber<msg::CycleEvent> events_in(participant, bus::topics::cycle_event,
                                              {.on_data = [&](const msg::CycleEvent& e) {
                                                if (e.header.cell_id != cell.cell_id) return;
+                                               injector.on_event(e.event);
                                                const std::lock_guard lock(seen.mutex);
                                                if (ends_run(e.event) && !seen.end) seen.end = e;
                                              }});
@@ -343,6 +412,16 @@ int run(const CellRunOptions& o) {
             if (static_cast<int>(p.id) != w.held_part) continue;
             seen.attaches.push_back({w.header.stamp_ns, p.part, geometry::from_msg(p.pose)});
           }
+          if (!seen.grasped_parts.insert(w.held_part).second) ++seen.double_grasps;
+        }
+        if (seen.last_world) {
+          for (const auto& p : seen.last_world->parts) {
+            const auto id = static_cast<int>(p.id);
+            if (std::none_of(w.parts.begin(), w.parts.end(),
+                             [id](const auto& q) { return static_cast<int>(q.id) == id; })) {
+              seen.placed_parts.insert(id);
+            }
+          }
         }
         seen.last_world = w;
       }});
@@ -351,17 +430,32 @@ int run(const CellRunOptions& o) {
             << o.parts << " x " << o.part << ", data " << data.string() << ", logs "
             << logs.string() << "\n"
             << std::flush;
-  process::Supervisor supervisor({}, [](const process::SupervisorEvent& e) {
-    if (e.kind != process::SupervisorEvent::Kind::started) {
-      std::cout << "supervisor: " << process::describe(e) << "\n" << std::flush;
-    }
-  });
-  for (auto& p : programs) supervisor.add(std::move(p));
+  // Restarts capped at 1 s: a killed service is back within about a second (issue 8's
+  // recovery bound), and a service that keeps failing is retried at most once a second.
+  process::Supervisor supervisor(
+      {.max_backoff = std::chrono::milliseconds(1000)}, [&](const process::SupervisorEvent& e) {
+        if (e.kind == process::SupervisorEvent::Kind::started) {
+          injector.on_started(e.program);
+        } else {
+          std::cout << "supervisor: " << process::describe(e) << "\n" << std::flush;
+        }
+      });
+  std::vector<std::string> names;
+  for (auto& p : programs) {
+    names.push_back(p.name);
+    supervisor.add(std::move(p));
+  }
+  const auto pids = [&] {
+    std::map<std::string, pid_t> m;
+    for (const auto& n : names) m[n] = supervisor.pid(n).value_or(-1);
+    return m;
+  };
 
   const auto deadline = Clock::now() + std::chrono::duration<double>(o.timeout_s);
   std::string stop_cause;
   for (;;) {
     supervisor.poll();
+    injector.poll(pids());
     {
       const std::lock_guard lock(seen.mutex);
       for (const auto& [id, line] : seen.picks) {
@@ -384,6 +478,7 @@ int run(const CellRunOptions& o) {
   }
   // The last records of a run may trail its end event by a moment.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  injector.finish();
   supervisor.stop();
 
   Summary s;
@@ -415,6 +510,11 @@ int run(const CellRunOptions& o) {
     s.cycle_s.push_back(static_cast<double>(r.finished_ns - r.started_ns) * 1e-9);
   }
   s.collisions = seen.collisions;
+  s.double_grasps = seen.double_grasps;
+  const auto placed = static_cast<int>(seen.placed_parts.size());
+  s.picks_lost = std::max(0, placed - s.picked);
+  s.picks_duplicated = std::max(0, s.picked - placed) + seen.conflicting_records;
+  if (injector.active()) s.faults = injector.report();
   if (seen.last_world) s.left_in_bin = static_cast<int>(seen.last_world->parts.size());
   s.outcome = seen.end ? seen.end->event : stop_cause;
   s.detail = seen.end ? seen.end->detail : stop_cause;
@@ -474,6 +574,11 @@ std::map<std::string, std::string> service_values(config::ArgReader& args) {
 
 }  // namespace
 
+fs::path cell_data_folder(const CellRunOptions& o) {
+  return o.data_folder.empty() ? fs::path(cell::load_cell_config(cell_file(o)).data_folder)
+                               : fs::path(o.data_folder);
+}
+
 int run_cell_run(const CellRunOptions& options) {
   std::signal(SIGINT, [](int) { interrupted = true; });
   std::signal(SIGTERM, [](int) { interrupted = true; });
@@ -521,13 +626,20 @@ bool read_cell_run_option(config::ArgReader& args, CellRunOptions& o) {
         args.fail("--flavour: expected " + service + "=fastdds or " + service + "=cyclonedds");
       }
     }
+  } else if (args.is("--standby")) {
+    for (const auto& [service, value] : service_values(args)) {
+      if (service != "detector" && service != "pose-estimator") {
+        args.fail("--standby: only detector and pose-estimator run as a hot-standby pair");
+      }
+      o.standby.insert(service);
+    }
   } else if (args.is("--netns")) {
     o.netns = service_values(args);
     for (const auto& [service, ns] : o.netns) {
       if (ns.empty()) args.fail("--netns: expected " + service + "=NAMESPACE");
     }
   } else {
-    return false;
+    return read_fault_option(args, services, o.faults);
   }
   return true;
 }

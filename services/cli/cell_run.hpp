@@ -7,10 +7,14 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <map>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "binpick/config/args.hpp"
+#include "fault_injection.hpp"
 
 namespace binpick::cli {
 
@@ -29,9 +33,20 @@ struct CellRunOptions {
   // Service -> network namespace it runs in (ip netns exec; root): the hosts of a cell
   // spread over several, on one machine. The rest: this process's namespace.
   std::map<std::string, std::string> netns;
+  // Services run as a hot-standby pair (a second instance, "<service>-2"): detector,
+  // pose-estimator.
+  std::set<std::string> standby;
   std::string log_level = "info";  // of the services (their logs go to <data>/logs/)
   double timeout_s = 3600;         // the run is stopped after this long
+  // Faults injected while it runs (issue 8): the summary then says what was injected, how
+  // fast the cell recovered, and whether a pick was lost, duplicated or grasped twice.
+  std::vector<FaultSpec> faults;
+  ChaosSpec chaos;
+  FaultTiming fault_timing;
 };
+
+// The cell data folder a run uses: --data, else the cell file's data_folder.
+std::filesystem::path cell_data_folder(const CellRunOptions& options);
 
 // 0: the bin was finished (empty, or only unpickable parts left); 1: stopped on a fault, a
 // collision or the timeout; 2: a setup error (one line on stderr).

@@ -9,8 +9,6 @@
 #include <string>
 #include <vector>
 
-#include "binpick/cell/cell_config.hpp"
-#include "binpick/config/config.hpp"
 #include "cell_run.hpp"
 #include "plot.hpp"
 #include "summary_stats.hpp"
@@ -125,13 +123,8 @@ void write_plot(const std::string& path, const std::vector<json>& bins) {
 }
 
 int run(const EvalBinsOptions& o) {
-  const auto cell_path =
-      o.run.cell_path.empty() ? config::default_config_path("cell.yaml") : o.run.cell_path;
-  const fs::path data = o.run.data_folder.empty()
-                            ? fs::path(cell::load_cell_config(cell_path).data_folder)
-                            : fs::path(o.run.data_folder);
   // Every bin's own summary stays in the cell folder beside the failures it saved.
-  const fs::path folder = data / "eval";
+  const fs::path folder = cell_data_folder(o.run) / "eval";
   fs::create_directories(folder);
   std::vector<json> bins;
   int status = 0;

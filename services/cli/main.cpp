@@ -11,6 +11,7 @@
 //   binpick health <service> [--domain D] [--timeout S] ...
 //   binpick eval accuracy [--part NAME] [--method best|paper3] [--quick] [--json FILE] ...
 //   binpick eval bins [--part NAME] [--bins K] [--parts N] [--seed S] [--json FILE] ...
+//   binpick eval chaos [--kills K] [--seed S] [--parts N] [--json FILE] ...
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
@@ -29,6 +30,7 @@
 #include "cell_run.hpp"
 #include "eval_accuracy.hpp"
 #include "eval_bins.hpp"
+#include "eval_chaos.hpp"
 #include "health_verb.hpp"
 #include "pattern_verbs.hpp"
 #include "sim_render.hpp"
@@ -89,6 +91,9 @@ verbs:
   eval bins         K fresh seeded bins emptied by the whole cell (cell run, one after the
                     other): per bin and in total the demo's summary, the share of the parts
                     lying pickable that were picked, every pick's pose error (sim's truth)
+  eval chaos        a full bin emptied while random services are SIGKILLed at random
+                    moments: parts lost, records duplicated, double grasps, collisions, and
+                    the recovery time from each restart to the next completed step
 
   match             finds saved models in an image: one line per match (model, x, y, angle,
                     scale, score, standard errors), the best model per location wins
@@ -136,6 +141,8 @@ options of cell run (after binpick cell prepare):
   --flavour S=V,... run service S (sim, robot-gateway, camera, detector, pose-estimator,
                     grasp-planner, sequencer) of DDS flavour V (fastdds or cyclonedds);
                     default: this binary's
+  --standby S,...   run detector and/or pose-estimator as a hot-standby pair: a second
+                    instance (S-2) answers too, the first reply counts; either may die
   --netns S=NS,...  run service S inside network namespace NS (ip netns exec, as root): a
                     cell spread over hosts, tested on one machine
   --domain D        DDS domain of the cell (default 0)
@@ -143,7 +150,15 @@ options of cell run (after binpick cell prepare):
   --log-level L     of the services (default info)
   --json FILE       also write the summary: parts, picked, not_pickable, attempts,
                     failures, collisions, pose_error_mm/deg, stage_ms, cycle_s;
-                    not_pickable's not_detected: parts left that no candidate named
+                    not_pickable's not_detected: parts left that no candidate named;
+                    picks_lost, picks_duplicated, double_grasps: the sim's parts that
+                    left the bin against the ok PickRecords; with faults, "faults"
+  --kill S@EVENT,...  SIGKILL service S when the sequencer's CycleEvent EVENT first comes
+                    (capture, detect, pose, plan, approach, grasp, lift, place, ...); the
+                    supervisor restarts it (fault injection)
+  --freeze S@EVENT,...  SIGSTOP service S at EVENT, SIGCONT 5 s later (a peer unreachable)
+  --cut-link EVENT,...  cut the gateway's link to binpick-sim at EVENT for 3 s (a relay
+                    carries it)
   exit status: 0 the bin finished (empty, or only parts none can pick), 1 a fault, a
   collision or the timeout stopped it, 2 a setup error
 
@@ -193,6 +208,20 @@ options of eval bins (after binpick cell prepare):
                     bin's own summary is in DATA/eval/bins-PART-seedS.json
   --plot FILE.png   also draw the parts picked over time, per bin
   exit status: 0 every bin finished without a collision, 1 else, 2 a setup error
+
+options of eval chaos (after binpick cell prepare):
+  --kills K         random SIGKILLs (default 50), each of the camera, detector, pose
+                    estimator, grasp planner, sequencer or robot gateway, drawn with seed S;
+                    the next comes 0.2-2 s after the cell recovered from the last
+  --seed S          the pile's and the kills' seed (default 1)
+  --part NAME, --parts N, --time-scale X, --config, --data, --flavour, --domain, --timeout,
+                    --log-level: as cell run's
+  --json FILE       also write {"kills", "parts", "picked", "left_in_bin", "picks_lost",
+                    "picks_duplicated", "double_grasps", "collisions", "recovery_s":
+                    {"median", "max"}, "unrecovered", "outcome", "detail", "injected"}; the
+                    run's own summary is in DATA/eval/chaos-PART-seedS-killsK.json
+  exit status: 0 every part picked, nothing lost or duplicated, no double grasp, no
+  collision; 1 else; 2 a setup error
 
 options of register pattern:
   --image F         the training image (read as 8-bit grey; required)
@@ -414,6 +443,9 @@ int main(int argc, char** argv) {
     }
     if (args.size() >= 2 && args[0] == "eval" && args[1] == "bins") {
       return binpick::cli::eval_bins(ArgReader("binpick", {args.begin() + 2, args.end()}));
+    }
+    if (args.size() >= 2 && args[0] == "eval" && args[1] == "chaos") {
+      return binpick::cli::eval_chaos(ArgReader("binpick", {args.begin() + 2, args.end()}));
     }
     if (args[0] == "health") return binpick::cli::health({args.begin() + 1, args.end()});
     if (args[0] == "match") {

@@ -24,7 +24,15 @@ if(BINPICK_TESTS)
   binpick_add_test(detector_process_test SOURCES tests/detector_process_test.cpp
     LIBS binpick_test_support binpick_cell binpick_calib binpick_vision LABELS integration
     DOMAINS 1 TIMEOUT 120)
+  # Hot standby: two detectors, one SIGKILLed mid-search.
+  binpick_add_test(detector_standby_test SOURCES tests/detector_standby_test.cpp
+    LIBS binpick_test_support binpick_cell binpick_calib binpick_vision LABELS fault
+    DOMAINS 1 CROSS TIMEOUT 120)
   foreach(vendor IN LISTS BINPICK_VENDORS)
     add_dependencies(detector_process_test.${vendor} binpick-detector.${vendor})
+    # The standby pair may be of any built vendor.
+    foreach(peer IN LISTS BINPICK_VENDORS)
+      add_dependencies(detector_standby_test.${vendor} binpick-detector.${peer})
+    endforeach()
   endforeach()
 endif()

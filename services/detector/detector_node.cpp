@@ -79,6 +79,9 @@ msg::Candidates DetectorNode::answer(const msg::StereoFrame& frame) {
     reply.header = runtime_.header(id);
     return reply;
   }
+  // The hot-standby test kills an instance mid-search on this line.
+  BINPICK_LOG(debug, id) << "overview frame " << frame.left.width << "x" << frame.left.height
+                         << ": searching";
   const auto t0 = std::chrono::steady_clock::now();
   try {
     auto detection =

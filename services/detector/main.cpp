@@ -35,6 +35,10 @@ At start-up it reads from the cell data folder (--data, or cell.yaml's data_fold
   parts/<part>/registration.yaml and its overview model files
 (written by `binpick cell prepare`); a missing or bad file exits with status 2.
 
+Hot standby: start a second instance with the same options and its own name (--instance
+detector-2). Both answer every frame; the sequencer uses the first reply of a request id and
+drops the other, so the death of either costs no request and no wait (DESIGN §6).
+
 options (each overrides the settings file):
   --parts P[,P...]    search these registered parts only (default: every registered part)
 

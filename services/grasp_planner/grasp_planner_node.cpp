@@ -198,11 +198,14 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
   request.pose = estimate.pose;
   {
     const std::lock_guard lock(mutex_);
-    if (!robot_) {
-      reply.status = msg::Status::failed;
-      reply.reason = "no robot state: no RobotState from the robot gateway yet";
+    // Busy, not refused: a planner just (re)started may not have heard the robot or the
+    // overview yet, and without the other candidates it would plan blind to them. Not
+    // remembered: the same estimate may get a plan after a new look.
+    if (!robot_ || (settings_.others_from_candidates && !candidates_)) {
+      reply.status = msg::Status::busy;
+      reply.reason = !robot_ ? "not ready: no RobotState from the robot gateway yet"
+                             : "not ready: no Candidates of this overview seen (restarted?)";
       BINPICK_LOG(warn, id) << reply.reason;
-      // The same estimate may get a plan once RobotState is in: not remembered.
       return done(reply, false);
     }
     request.start = robot_->flange_pose;

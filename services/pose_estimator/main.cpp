@@ -26,6 +26,10 @@ It reads the cell folder (--data, else cell.yaml's data_folder) at start-up:
 calibration/stereo.yaml, calibration/hand_eye.yaml and parts/<part>/registration.yaml with
 the models they name, as `binpick cell prepare` writes them; a missing or bad file exits 2.
 
+Hot standby: start a second instance with the same options and its own name (--instance
+pose-estimator-2). Both answer every frame; the sequencer and the grasp planner use the first
+reply of a request id, so the death of either costs no request and no wait (DESIGN §6).
+
 settings file (every key optional):
   search_radius_mm: 50       # the match is searched this far around the candidate hint
   max_tilt_deg: 30           # parts lying askew up to this much are followed

@@ -64,6 +64,7 @@ Output Gateway::link_closed(const std::string& why) {
   open_ = false;
   ready_ = false;
   state_on_link_ = false;
+  stopping_for_silence_ = false;
   link_problem_ = "controller link down: " + why;
   out.state_changed = true;
   // In flight or waiting: failed, never silently retried (DESIGN §6). A resend of the same
@@ -136,9 +137,16 @@ Output Gateway::on_message(const protocol::Message& message, double now) {
                      << (m.id ? " (command " + std::to_string(m.id) + ", not running)" : "");
             return;
           }
+          std::string interrupted;
+          if (m.code == Code::stopped && stopping_for_silence_) {
+            interrupted = std::string(msg::kInterruptedMotion) + " (the sequencer fell silent); ";
+          } else if (m.code == Code::heartbeat_lost) {
+            interrupted = std::string(msg::kInterruptedMotion) + " (the controller link dropped); ";
+          }
+          stopping_for_silence_ = false;
           finish_front(out, status_of(m.code),
-                       std::string(protocol::type_name(front->steps[front->next])) + " " +
-                           std::to_string(m.id) + ": " + describe(m.code, m.text));
+                       interrupted + std::string(protocol::type_name(front->steps[front->next])) +
+                           " " + std::to_string(m.id) + ": " + describe(m.code, m.text));
         } else if constexpr (std::is_same_v<M, protocol::Fault>) {
           LOG_WARN << "controller fault " << describe(m.code, m.text);
           out.state_changed = true;
@@ -163,6 +171,7 @@ Output Gateway::tick(double now, std::optional<double> sequencer_silence) {
              << " s) while the robot moves: STOP";
     send(out, protocol::Stop{}, now);
     stopped_for_silence_ = true;
+    stopping_for_silence_ = true;
   }
   if (ready_ && now - last_sent_ >= timing_.heartbeat_period) send(out, protocol::Heartbeat{}, now);
   return out;
@@ -294,7 +303,12 @@ msg::Pose Gateway::flange() const {
 
 std::string Gateway::fault_reason() const {
   if (!ready_) return link_problem_;
-  if (state_ && state_->fault != Code::none) return describe(state_->fault, state_->fault_text);
+  // A HEARTBEAT_LOST latched by our own link loss is being cleared (RESET sent): no fault of
+  // the robot, and a sequencer must not stop the cell for it.
+  const bool clearing = state_ && state_->fault == Code::heartbeat_lost && reset_sent_;
+  if (state_ && state_->fault != Code::none && !clearing) {
+    return describe(state_->fault, state_->fault_text);
+  }
   return "";
 }
 

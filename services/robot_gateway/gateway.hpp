@@ -95,6 +95,7 @@ class Gateway {
   bool state_on_link_ = false;
   bool reset_sent_ = false;
   bool stopped_for_silence_ = false;
+  bool stopping_for_silence_ = false;  // the next STOPPED answers that STOP
   std::string link_problem_ = "no controller link yet";
 
   std::deque<Request> queue_;                    // front runs

@@ -154,21 +154,37 @@ SequencerNode::SequencerNode(service::Runtime& runtime, const Settings& settings
                  });
                }}),
       controls_in_(runtime.participant(), bus::topics::cell_control,
-                   {.on_data = [this](const msg::CellControl& c) {
-                     if (c.header.cell_id != runtime_.cell_id()) return;
+                   {.on_data =
+                        [this](const msg::CellControl& c) {
+                          if (c.header.cell_id != runtime_.cell_id()) return;
+                          {
+                            const std::lock_guard lock(mutex_);
+                            const auto id = c.header.request_id;
+                            if (std::find(controls_seen_.begin(), controls_seen_.end(), id) !=
+                                controls_seen_.end()) {
+                              return;
+                            }
+                            controls_seen_.push_back(id);
+                            if (controls_seen_.size() > kControlsRemembered)
+                              controls_seen_.pop_front();
+                          }
+                          post([c](Strategy& st, Now n) {
+                            return st.control(c.command, c.header.request_id, n);
+                          });
+                        }}),
+      statuses_in_(runtime.participant(), bus::topics::service_status,
+                   {.on_data = [this](const msg::ServiceStatus& s) {
+                     if (s.cell_id != runtime_.cell_id() || s.instance == runtime_.instance()) {
+                       return;
+                     }
+                     if (s.state != msg::ServiceState::ready) return;
                      {
                        const std::lock_guard lock(mutex_);
-                       const auto id = c.header.request_id;
-                       if (std::find(controls_seen_.begin(), controls_seen_.end(), id) !=
-                           controls_seen_.end()) {
-                         return;
-                       }
-                       controls_seen_.push_back(id);
-                       if (controls_seen_.size() > kControlsRemembered) controls_seen_.pop_front();
+                       auto& last = peer_ready_stamps_[s.instance];
+                       if (last == s.header.stamp_ns) return;
+                       last = s.header.stamp_ns;
                      }
-                     post([c](Strategy& st, Now n) {
-                       return st.control(c.command, c.header.request_id, n);
-                     });
+                     post([i = s.instance](Strategy& st, Now n) { return st.peer_ready(i, n); });
                    }}) {
   if (const auto& last = journal_.recovered().last_closed) {
     // The crash may have come between the journal and the bus: the same record again (keyed

@@ -63,6 +63,9 @@ class SequencerNode : public service::Node {
   // The worker's own: the latest request waiting for its peer's reader.
   std::optional<msg::CaptureRequest> unsent_capture_;
   std::optional<msg::RobotCommand> unsent_command_;
+  // The stamp of each peer instance's latest "ready" ServiceStatus. Statuses are written on
+  // change only, so a ready sample with a new stamp is a (re)start or a recovery.
+  std::map<std::string, std::int64_t> peer_ready_stamps_;
 
   // After everything their callbacks use.
   bus::Subscriber<msg::RobotState> states_in_;
@@ -72,6 +75,7 @@ class SequencerNode : public service::Node {
   bus::Subscriber<msg::GraspPlan> plans_in_;
   bus::Subscriber<msg::StereoFrame> frames_in_;
   bus::Subscriber<msg::CellControl> controls_in_;
+  bus::Subscriber<msg::ServiceStatus> statuses_in_;
   std::jthread worker_;
 };
 

@@ -12,6 +12,9 @@ namespace {
 // Waiting this long before a resend after the gateway said it could not run the command now
 // (busy, or its controller link was down): the next try has a chance.
 constexpr double kRetryDelay = 0.5;
+// From a restarted peer's "ready" to the courtesy resend [s]: time for its readers to match.
+constexpr double kPeerSettleTime = 0.3;
+constexpr int kCourtesyResends = 3;  // at 0.3, 0.9 and 2.1 s
 
 std::string fixed(double value, int digits) {
   std::ostringstream s;
@@ -172,7 +175,7 @@ bool Strategy::finishing_a_pick() const {
 void Strategy::issue(Output& out, Pending pending, Now now) {
   if (mode_ == Mode::stopping && !finishing_a_pick()) {
     if (pick_) close_pick(out, msg::Status::failed, "stopped: by the operator", now);
-    end_run(out, "stopped", "stopped by the operator");
+    end_run(out, now, "stopped", "stopped by the operator");
     return;
   }
   pending_ = std::move(pending);
@@ -184,10 +187,11 @@ void Strategy::issue(Output& out, Pending pending, Now now) {
   send(out, *pending_, now);
 }
 
-void Strategy::send(Output& out, Pending& p, Now now) {
+void Strategy::send(Output& out, Pending& p, Now now, bool a_try) {
   if (!p.sent) p.first_sent = now.t;
   p.sent = true;
-  ++p.sends;
+  p.resend_at.reset();
+  if (a_try) ++p.sends;
   // A wait for the robot's state sends nothing to resend: it gets all tries' time at once.
   const bool request = p.command || p.capture;
   p.deadline = now.t + deadline_of(p.phase) * (request ? 1 : settings_.tries);
@@ -248,7 +252,7 @@ Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now
           // motion in flight ends first; the next step then ends the run (issue()).
           pending_.reset();
           if (pick_) close_pick(out, msg::Status::failed, "stopped: by the operator", now);
-          end_run(out, "stopped", "stopped by the operator");
+          end_run(out, now, "stopped", "stopped by the operator");
         }
       } else {
         answer = std::string("ignored: ") + to_string(mode_);
@@ -317,10 +321,19 @@ void Strategy::recover(Output& out, const PickEntry& open, Now now) {
   const bool in_motion =
       (s == "approach" || s == "grasp" || s == "lift" || s == "place" || s == "retreat") &&
       open.segment < open.segments.size();
+  const bool held = s == "lift" || s == "place";
+  // A lift keeps the part in the gripper (a place may have let it go, at its end).
+  if (in_motion && s == "lift" && !robot_->holding_part) {
+    // Lost while the sequencer was away (dropped, or taken out by someone): not placed.
+    close_pick(out, msg::Status::failed,
+               "dropped: after the restart at lift the robot no longer holds the part", now);
+    begin_overview(out, now);
+    return;
+  }
   if (in_motion) {
     // Resent with its own request id: the gateway answers a command it already ran with its
     // first result (DESIGN §6), so the robot never moves twice, never grasps twice.
-    pick_->held = s == "lift" || s == "place";
+    pick_->held = held;
     pick_->missed = s == "retreat";
     pick_->in_bin = s != "approach";
     msg::RobotCommand c;
@@ -344,10 +357,23 @@ void Strategy::recover(Output& out, const PickEntry& open, Now now) {
                 now);
     return;
   }
-  close_pick(out, msg::Status::failed,
-             "interrupted: the sequencer restarted at " + s + ", before the robot held the part",
-             now);
+  // Nothing moved the part yet: the same pick goes on with the first candidate of a new look.
+  resumed_ = open;
+  pick_.reset();
   begin_overview(out, now);
+}
+
+void Strategy::resume_motion(Output& out, Now now) {
+  const auto phase = pending_->phase;
+  pending_.reset();
+  event(out, "resume", "the rest of a motion stopped on its path");
+  if (phase == Phase::segment && pick_) {
+    send_segment(out, pick_->entry.segment, pick_->entry.state, now);
+  } else if (phase == Phase::to_fine && pick_) {
+    fine_view(out, now);
+  } else {
+    begin_overview(out, now);
+  }
 }
 
 void Strategy::begin_overview(Output& out, Now now, const Tilt* tilt) {
@@ -375,7 +401,7 @@ void Strategy::overview_failed(Output& out, const std::string& why, Now now) {
   ++failed_overviews_;
   event(out, "overview_failed", why, overview_id_);
   if (failed_overviews_ >= settings_.max_failed_overviews) {
-    end_run(out, "error",
+    end_run(out, now, "error",
             "overview failed " + std::to_string(failed_overviews_) + " times in a row: " + why);
     return;
   }
@@ -428,11 +454,20 @@ Output Strategy::command_result(const msg::RobotCommandResult& result, Now now) 
       if (pick_) open_ = pick_->entry;  // continued by the next run, after the robot's state
       pick_.reset();
       pending_.reset();
-      end_run(out, "error", "robot gateway: " + result.reason);
+      end_run(out, now, "error", "robot gateway: " + result.reason);
       return out;
     }
-    p.deadline = now.t + kRetryDelay;
+    // A busy gateway soon has room; a lost link takes its reconnect: the gateway says ready
+    // when it is back (peer_ready sends again then), else the deadline does.
+    p.deadline = now.t + (result.status == msg::Status::busy ? kRetryDelay : deadline_of(p.phase));
     event(out, "retry", result.reason, p.id);
+    return out;
+  }
+  if (result.status == msg::Status::failed &&
+      result.reason.rfind(msg::kInterruptedMotion, 0) == 0) {
+    // Stopped on its path (we were silent, or the link dropped): the rest of the same path,
+    // as a new request.
+    resume_motion(out, now);
     return out;
   }
   if (result.status == msg::Status::failed) {
@@ -444,7 +479,7 @@ Output Strategy::command_result(const msg::RobotCommandResult& result, Now now) 
     pending_.reset();
     const auto why = "robot_refused: " + result.reason;
     if (phase == Phase::to_overview) {
-      end_run(out, "error", "the robot refused the overview pose: " + result.reason);
+      end_run(out, now, "error", "the robot refused the overview pose: " + result.reason);
     } else if (phase == Phase::to_fine) {
       view_failed(out, why, now);
     } else if (phase == Phase::segment && pick_ && pick_->entry.state == "approach") {
@@ -534,9 +569,9 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
     event(out, "candidates", "none", overview_id_);
     if (look_again(out, now)) return out;
     if (!unpickable_.empty()) {
-      end_run(out, "none_pickable", "parts left, none pickable: " + unpickable_);
+      end_run(out, now, "none_pickable", "parts left, none pickable: " + unpickable_);
     } else {
-      end_run(out, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
+      end_run(out, now, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
     }
     return out;
   }
@@ -577,7 +612,7 @@ void Strategy::next_candidate(Output& out, Now now) {
       }
     }
     if (!touched_ || fruitless_overviews_ >= settings_.max_fruitless_overviews) {
-      end_run(out, "none_pickable", "parts left, none pickable: " + refusal_summary());
+      end_run(out, now, "none_pickable", "parts left, none pickable: " + refusal_summary());
       return;
     }
     begin_overview(out, now);
@@ -586,11 +621,12 @@ void Strategy::next_candidate(Output& out, Now now) {
   const auto& c = candidates_[next_candidate_++];
   Pick p;
   p.candidate = c;
-  p.entry.pick_id = ++last_pick_id_;
+  p.entry.pick_id = resumed_ ? resumed_->pick_id : ++last_pick_id_;
   p.entry.attempt = 1;
   p.entry.record.pick_id = p.entry.pick_id;
   p.entry.record.part = c.part;
-  p.entry.record.started_ns = now.wall_ns;
+  p.entry.record.started_ns = resumed_ ? resumed_->record.started_ns : now.wall_ns;
+  resumed_.reset();
   p.entry.record.candidate_id = c.id;
   p.entry.record.candidate_score = c.score;
   pick_ = std::move(p);
@@ -694,6 +730,15 @@ void Strategy::planned(Output& out, const msg::GraspPlan& plan, Now now) {
   p.plan = plan;
   p.grasp_ms = (now.t - p.pose_arrived) * 1e3;
   p.plan_ns = plan.header.stamp_ns;
+  if (plan.status == msg::Status::busy) {
+    // The planner lacks what it plans with (it restarted): a new look gives it the
+    // candidates, and the same pick goes on with them.
+    event(out, "replan", plan.reason, plan.header.request_id);
+    resumed_ = p.entry;
+    pick_.reset();
+    begin_overview(out, now);
+    return;
+  }
   if (plan.status != msg::Status::ok) {
     save_failure(out, plan.reason);
     close_pick(out, msg::Status::rejected, plan.reason, now);
@@ -790,7 +835,7 @@ void Strategy::segment_done(Output& out, Now now) {
   event(out, "placed", report.str());
   close_pick(out, msg::Status::ok, "", now);
   if (settings_.max_picks > 0 && picked_ >= settings_.max_picks) {
-    end_run(out, "max_picks", "max picks reached (" + std::to_string(picked_) + " picked)");
+    end_run(out, now, "max_picks", "max picks reached (" + std::to_string(picked_) + " picked)");
     return;
   }
   if (settings_.rescan == Rescan::after_pick) {
@@ -867,16 +912,43 @@ std::string Strategy::refusal_summary() const {
   return s.empty() ? "no candidate tried" : s;
 }
 
-void Strategy::end_run(Output& out, const std::string& kind, const std::string& reason) {
+void Strategy::end_run(Output& out, Now now, const std::string& kind, const std::string& reason) {
   pending_.reset();
+  if (resumed_) {
+    // A pick the restart left open, and no candidate came to go on with it.
+    pick_ = Pick{.entry = *resumed_};
+    resumed_.reset();
+    close_pick(out, msg::Status::failed,
+               "interrupted: the sequencer restarted before the robot held the part, and no "
+               "candidate was left to go on with",
+               now);
+  }
   mode_ = Mode::finished;
   end_reason_ = reason;
   set_status(reason);
   event(out, kind, reason);
 }
 
+Output Strategy::peer_ready(const std::string& instance, Now now) {
+  Output out;
+  if (!pending_ || !pending_->sent || !(pending_->command || pending_->capture)) return out;
+  pending_->resend_at = now.t + kPeerSettleTime;
+  pending_->courtesy_left = kCourtesyResends;
+  pending_->courtesy_gap = 2 * kPeerSettleTime;
+  event(out, "resend", instance + " is ready: the pending request again", pending_->id);
+  return out;
+}
+
 Output Strategy::tick(Now now) {
   Output out;
+  if (pending_ && pending_->sent && pending_->resend_at && now.t >= *pending_->resend_at) {
+    auto& p = *pending_;
+    send(out, p, now, false);
+    if (--p.courtesy_left > 0) {
+      p.resend_at = now.t + p.courtesy_gap;
+      p.courtesy_gap *= 2;
+    }
+  }
   if (pending_ && pending_->sent && now.t >= pending_->deadline) timed_out(out, now);
   return out;
 }
@@ -895,7 +967,7 @@ void Strategy::timed_out(Output& out, Now now) {
   pending_.reset();
   switch (phase) {
     case Phase::await_robot:
-      end_run(out, "error", "no RobotState from the robot gateway");
+      end_run(out, now, "error", "no RobotState from the robot gateway");
       break;
     case Phase::check_hold:
       enter_fault(out, "no RobotState after the grasp: whether the part is held is unknown", now);
@@ -919,7 +991,8 @@ void Strategy::timed_out(Output& out, Now now) {
       // open for the next run, which asks the robot's state and resends the same id.
       if (pick_) open_ = pick_->entry;
       pick_.reset();
-      end_run(out, "error", "robot gateway: no result for request " + std::to_string(id) + tries);
+      end_run(out, now, "error",
+              "robot gateway: no result for request " + std::to_string(id) + tries);
       break;
   }
 }

@@ -118,6 +118,10 @@ class Strategy {
   Output candidates(const msg::Candidates& candidates, Now now);
   Output pose(const msg::PoseEstimate& estimate, Now now);
   Output plan(const msg::GraspPlan& plan, Now now);
+  // A peer service (`instance`) became ready, e.g. restarted after a crash: the pending
+  // request is sent again shortly (same id, not counted as a try), since the one it may have
+  // been handling is gone — rather than waiting out the request's whole deadline.
+  Output peer_ready(const std::string& instance, Now now);
   // Deadlines: resends and failure branches.
   Output tick(Now now);
 
@@ -148,6 +152,11 @@ class Strategy {
     std::optional<msg::RobotCommand> command;
     std::optional<msg::CaptureRequest> capture;
     bool sent = false;  // false: held by a pause
+    // A peer came back: sent again then, as a courtesy (not a try), `courtesy_left` times
+    // with a doubling gap, since its readers match ours some time after it says ready.
+    std::optional<double> resend_at;
+    int courtesy_left = 0;
+    double courtesy_gap = 0;
   };
   struct Pick {
     PickEntry entry;
@@ -169,7 +178,8 @@ class Strategy {
   std::uint64_t next_request_id() { return ++last_request_id_; }
   double deadline_of(Phase phase) const;
   void issue(Output& out, Pending pending, Now now);
-  void send(Output& out, Pending& pending, Now now);
+  // `a_try`: counts against settings.tries (a courtesy resend to a restarted peer does not).
+  void send(Output& out, Pending& pending, Now now, bool a_try = true);
   void event(Output& out, std::string name, std::string detail, std::uint64_t request = 0);
   void journal(Output& out, const std::string& state, std::uint64_t request_id);
   void set_status(std::string text) { activity_ = std::move(text); }
@@ -189,10 +199,12 @@ class Strategy {
   void planned(Output& out, const msg::GraspPlan& plan, Now now);
   void send_segment(Output& out, std::size_t index, const std::string& state, Now now);
   void segment_done(Output& out, Now now);
+  // The pending motion was stopped on its path by the gateway (the sequencer was silent).
+  void resume_motion(Output& out, Now now);
   void hold_checked(Output& out, bool holding, Now now);
   void close_pick(Output& out, msg::Status status, const std::string& reason, Now now);
   void save_failure(Output& out, const std::string& reason);
-  void end_run(Output& out, const std::string& kind, const std::string& reason);
+  void end_run(Output& out, Now now, const std::string& kind, const std::string& reason);
   void enter_fault(Output& out, const std::string& reason, Now now);
   void timed_out(Output& out, Now now);
   std::string refusal_summary() const;
@@ -207,6 +219,8 @@ class Strategy {
   std::uint64_t last_pick_id_;
   std::uint64_t last_request_id_;
   std::optional<PickEntry> open_;  // a pick to continue when the next run starts
+  // A recovered pick the robot had not touched: the next candidate goes on under its id.
+  std::optional<PickEntry> resumed_;
 
   Mode mode_ = Mode::waiting;
   std::string activity_ = "waiting for start";

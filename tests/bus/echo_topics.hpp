@@ -1,7 +1,10 @@
-// Topics that the bus peer echoes: for each topic type T, samples written to
-// "test/echo/<T>/ping" come back unchanged on "test/echo/<T>/pong".
+// Topics of the bus peer: for each topic type T, samples written to "test/echo/<T>/ping"
+// come back unchanged on "test/echo/<T>/pong"; a standby peer writes PoseEstimate samples on
+// "test/standby" with exclusive ownership.
 #pragma once
 
+#include <chrono>
+#include <cstdint>
 #include <string>
 
 #include "binpick/bus/bus.hpp"
@@ -16,6 +19,24 @@ inline bus::QosProfile echo_qos() {
   p.history = bus::History::keep_all;
   p.durability = bus::Durability::volatile_;
   return p;
+}
+
+// The `result` profile made exclusive with a 1 s liveliness lease, as a hot-standby pair would
+// run it (DESIGN §5): a reader takes only the strongest live writer's samples.
+inline bus::QosProfile standby_qos(const bus::QosConfig& config, std::int32_t strength = 0) {
+  auto p = config.profile("result");
+  p.ownership = bus::Ownership::exclusive;
+  p.ownership_strength = strength;
+  p.liveliness_lease = std::chrono::seconds(1);
+  return p;
+}
+inline const bus::Topic<msg::PoseEstimate> standby_topic{"test/standby", "result"};
+
+// The standby peer's stamp_ns, comparable across processes.
+inline std::int64_t wall_clock_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 template <class T>
@@ -35,8 +56,8 @@ bus::Topic<T> echo_topic(const std::string& type_name, bool ping) {
   X(msg::GraspPlan, GraspPlan)                                                                     \
   X(msg::RobotCommand, RobotCommand)                                                               \
   X(msg::RobotCommandResult, RobotCommandResult)                                                   \
-  X(msg::RobotState, RobotState) X(msg::Heartbeat, Heartbeat) X(msg::ServiceStatus, ServiceStatus) \
-      X(msg::CycleEvent, CycleEvent) X(msg::CellControl, CellControl)                              \
-          X(msg::PickRecord, PickRecord) X(msg::sim::World, World)
+  X(msg::RobotState, RobotState)                                                                   \
+  X(msg::Heartbeat, Heartbeat) X(msg::ServiceStatus, ServiceStatus) X(msg::CycleEvent, CycleEvent) \
+      X(msg::CellControl, CellControl) X(msg::PickRecord, PickRecord) X(msg::sim::World, World)
 
 }  // namespace binpick::testkit

@@ -2,6 +2,10 @@
 //   binpick-bus-peer echo DOMAIN       echo every topic type (see echo_topics.hpp)
 //   binpick-bus-peer state DOMAIN      publish keyed RobotState samples, then idle
 //   binpick-bus-peer heartbeat DOMAIN  publish heartbeats until killed
+//   binpick-bus-peer standby DOMAIN STRENGTH
+//                                      publish PoseEstimate samples on the standby topic with
+//                                      exclusive ownership of this strength, header.source
+//                                      "strength-STRENGTH", stamped, every 20 ms until killed
 // Prints "ready" (and for state "published") on stdout when it has done so.
 #include <chrono>
 #include <cstdio>
@@ -36,7 +40,7 @@ void idle_forever() {
   for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
 }
 
-int run(const std::string& mode, int domain) {
+int run(const std::string& mode, int domain, int strength) {
   bus::Participant participant({.domain_id = domain,
                                 .name = "bus-peer-" + mode,
                                 .qos = bus::load_qos_config(bus::default_qos_path())});
@@ -79,6 +83,19 @@ int run(const std::string& mode, int domain) {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
     }
   }
+  if (mode == "standby") {
+    bus::Publisher<msg::PoseEstimate> out(participant, testkit::standby_topic,
+                                          testkit::standby_qos(participant.qos(), strength));
+    std::cout << "ready" << std::endl;
+    msg::PoseEstimate e;
+    e.header.source = "strength-" + std::to_string(strength);
+    for (;;) {
+      ++e.header.request_id;
+      e.header.stamp_ns = testkit::wall_clock_ns();
+      out.write(e);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
   std::cerr << "binpick-bus-peer: unknown mode '" << mode << "'\n";
   return 2;
 }
@@ -86,12 +103,13 @@ int run(const std::string& mode, int domain) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::cerr << "usage: binpick-bus-peer echo|state|heartbeat DOMAIN\n";
+  const bool standby = argc == 4 && std::string(argv[1]) == "standby";
+  if (argc != 3 && !standby) {
+    std::cerr << "usage: binpick-bus-peer echo|state|heartbeat DOMAIN | standby DOMAIN STRENGTH\n";
     return 2;
   }
   try {
-    return run(argv[1], std::stoi(argv[2]));
+    return run(argv[1], std::stoi(argv[2]), standby ? std::stoi(argv[3]) : 0);
   } catch (const std::exception& e) {
     std::cerr << "binpick-bus-peer: " << e.what() << "\n";
     return 1;

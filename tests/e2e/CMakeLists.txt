@@ -17,9 +17,13 @@ endforeach()
 
 set(data ${CMAKE_BINARY_DIR}/e2e/cell-data)
 # `group` is the label the ctest presets select by: neutral, a vendor, or cross.
-# EXECUTABLE and SUITE: another test program than cell_e2e_test; ENV: more variables.
+# EXECUTABLE and SUITE: another test program than cell_e2e_test; ENV: more variables; LABEL:
+# fault instead of integration.
 function(e2e_test name filter vendor flavours group)
-  cmake_parse_arguments(A "" "EXECUTABLE;SUITE" "ENV" ${ARGN})
+  cmake_parse_arguments(A "" "EXECUTABLE;SUITE;LABEL" "ENV" ${ARGN})
+  if(NOT A_LABEL)
+    set(A_LABEL integration)
+  endif()
   if(NOT A_EXECUTABLE)
     set(A_EXECUTABLE cell_e2e_test)
     set(A_SUITE CellEndToEnd)
@@ -28,7 +32,7 @@ function(e2e_test name filter vendor flavours group)
   math(EXPR next "${domain} + 1")
   set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
   add_test(NAME ${name} COMMAND ${A_EXECUTABLE} --gtest_filter=${A_SUITE}.${filter})
-  set_tests_properties(${name} PROPERTIES LABELS "${group};integration;e2e" TIMEOUT 900
+  set_tests_properties(${name} PROPERTIES LABELS "${group};${A_LABEL};e2e" TIMEOUT 900
     ENVIRONMENT "BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR};BINPICK_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config;BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml;BINPICK_INTERFACES=127.0.0.1;BINPICK_PEERS=127.0.0.1;BINPICK_E2E_TOOL=${CMAKE_BINARY_DIR}/${vendor}/bin/binpick;BINPICK_E2E_DATA=${data};BINPICK_E2E_DOMAIN=${domain};BINPICK_E2E_FLAVOURS=${flavours};${A_ENV}")
 endfunction()
 
@@ -48,6 +52,28 @@ if("fastdds" IN_LIST BINPICK_VENDORS AND "cyclonedds" IN_LIST BINPICK_VENDORS)
   set_tests_properties(cell_e2e_run.split PROPERTIES FIXTURES_REQUIRED e2e_cell
     RESOURCE_LOCK e2e_cell_data)
 endif()
+
+# Fault injection (issue 8): every service killed at every phase of a pick, per flavour; peers
+# frozen and the controller link cut; one of a hot-standby pair killed. On the fixture's prepared cell, one test at a time.
+add_executable(fault_test fault_test.cpp)
+target_link_libraries(fault_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+binpick_warnings(fault_test)
+set_target_properties(fault_test PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(fault_test cell_e2e_test)
+foreach(vendor IN LISTS BINPICK_VENDORS)
+  foreach(service sequencer robot-gateway camera detector pose-estimator grasp-planner)
+    e2e_test(fault_kill.${service}.${vendor} KillAtEveryPhase ${vendor} "" ${vendor}
+      EXECUTABLE fault_test SUITE FaultInjection LABEL fault ENV BINPICK_FAULT_SERVICE=${service})
+    set_tests_properties(fault_kill.${service}.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
+      RESOURCE_LOCK e2e_cell_data)
+  endforeach()
+  e2e_test(fault_freeze_cut.${vendor} PeersFrozenAndLinkCut ${vendor} "" ${vendor}
+    EXECUTABLE fault_test SUITE FaultInjection LABEL fault)
+  e2e_test(fault_standby.${vendor} AStandbyPairLosesItsFirstInstanceMidRequest ${vendor} ""
+    ${vendor} EXECUTABLE fault_test SUITE FaultInjection LABEL fault)
+  set_tests_properties(fault_freeze_cut.${vendor} fault_standby.${vendor} PROPERTIES
+    FIXTURES_REQUIRED e2e_cell RESOURCE_LOCK e2e_cell_data)
+endforeach()
 
 # Two hosts (issue 9): the cell over two network namespaces joined by a veth pair (root; skips
 # where namespaces cannot be made), discovery as a two-host site sets it: multicast on the

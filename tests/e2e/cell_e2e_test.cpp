@@ -5,46 +5,20 @@
 // run on its own DDS domain (BINPICK_E2E_DOMAIN). Scored here against the sim's truth (the
 // parts left in the bin); the cell never sees it.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
+
+#include "e2e_support.hpp"
 
 namespace {
 
-std::string env(const char* name) {
-  const char* v = std::getenv(name);
-  if (!v || !*v) throw std::runtime_error(std::string(name) + " is not set (run under ctest)");
-  return v;
-}
-
-struct Result {
-  int exit_code = -1;
-  std::string output;
-};
-
-// Runs `binpick <args>` of the flavour BINPICK_E2E_TOOL, its output kept in `log`.
-Result binpick(const std::string& args, const std::string& log) {
-  const auto command = env("BINPICK_E2E_TOOL") + " " + args + " >" + log + " 2>&1";
-  const int status = std::system(command.c_str());
-  Result r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  r.output = text.str();
-  return r;
-}
-
-std::string common_args() {
-  return "--config " + env("BINPICK_SOURCE_DIR") + "/config/cell.yaml --data " +
-         env("BINPICK_E2E_DATA") + " --domain " + env("BINPICK_E2E_DOMAIN");
-}
+using e2e::binpick;
+using e2e::common_args;
+using e2e::env;
 
 TEST(CellEndToEnd, Prepare) {
   std::filesystem::remove_all(env("BINPICK_E2E_DATA"));

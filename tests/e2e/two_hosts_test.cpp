@@ -20,13 +20,11 @@
 #include <sstream>
 #include <string>
 
+#include "e2e_support.hpp"
+
 namespace {
 
-std::string env(const char* name) {
-  const char* v = std::getenv(name);
-  if (!v || !*v) throw std::runtime_error(std::string(name) + " is not set (run under ctest)");
-  return v;
-}
+using e2e::env;
 
 // Runs a shell command, its output appended to `log`; the exit code (-1: killed).
 int sh(const std::string& command, const std::string& log) {

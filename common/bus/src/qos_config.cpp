@@ -62,7 +62,7 @@ TransportSettings read_transport(const config::Map& m) {
   if (const auto v = m.optional("peers")) t.peers = read_addresses(*v);
   t.max_participants_per_host =
       static_cast<std::uint32_t>(m.get("max_participants_per_host", std::int64_t{32}, 1, 120));
-  t.shared_memory = m.get("shared_memory", true);
+  t.shared_memory = m.get("shared_memory", false);
   t.shm_segment_bytes = mib(m.get("shm_segment_mib", std::int64_t{32}, 1, 1024));
   t.socket_buffer_bytes = mib(m.get("socket_buffer_mib", std::int64_t{4}, 1, 256));
   t.max_message_bytes =

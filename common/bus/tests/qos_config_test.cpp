@@ -114,7 +114,7 @@ TEST(ShippedQos, HasEveryProfileWithTheValuesOfTheFile) {
   EXPECT_TRUE(t.interfaces.empty());
   EXPECT_TRUE(t.peers.empty());
   EXPECT_EQ(t.max_participants_per_host, 32u);
-  EXPECT_TRUE(t.shared_memory);
+  EXPECT_FALSE(t.shared_memory);
   EXPECT_EQ(t.shm_segment_bytes, 32u << 20);
   EXPECT_EQ(t.socket_buffer_bytes, 4u << 20);
   EXPECT_EQ(t.max_message_bytes, 65500u);

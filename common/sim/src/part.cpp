@@ -24,17 +24,28 @@ std::string mm_text(double metres) {
   return s.str();
 }
 
+// No part a cell picks is longer: a larger length is a typo. Without this bound a boss of
+// 1e20 mm was accepted, after seconds of outlining it with millions of sides.
+constexpr double max_length = 2000 * mm;
+
+double at_most_max_length(const Value& v, double metres) {
+  if (metres > max_length) {
+    v.fail("must be at most " + mm_text(max_length) + ", got " + mm_text(metres));
+  }
+  return metres;
+}
+
 // A strictly positive length in mm, returned in metres.
 double positive_mm(const Value& v) {
   const double value = v.as_double();
   if (value <= 0) v.fail("must be positive, got " + mm_text(value * mm));
-  return value * mm;
+  return at_most_max_length(v, value * mm);
 }
 
 double non_negative_mm(const Value& v) {
   const double value = v.as_double();
   if (value < 0) v.fail("must not be negative, got " + mm_text(value * mm));
-  return value * mm;
+  return at_most_max_length(v, value * mm);
 }
 
 Eigen::VectorXd numbers(const Value& v, int count) {

@@ -444,6 +444,9 @@ const BadFile bad_files[] = {
      "stepped_disc.bore_diameter_mm", "must be positive"},
     {"ZeroRodThickness", "connecting_rod", "thickness_mm: 20", "thickness_mm: 0",
      "rod.thickness_mm", "must be positive"},
+    // Found by fuzz/config_fuzzer: was accepted, after 1.4 s (-O2) of outlining the boss.
+    {"HugeBoss", "connecting_rod", "diameter_mm: 16", "diameter_mm: 192233720368547758076",
+     "rod.bosses[0].diameter_mm", "must be at most 2000 mm"},
     {"UnknownKey", "wheel_hub", "density_kg_m3:", "colour: red\ndensity_kg_m3:", "colour",
      "unknown key"},
     {"BossNotJoined", "connecting_rod", "position_mm: [0, 29]", "position_mm: [0, 60]",

@@ -54,10 +54,13 @@ constexpr double deg = CV_PI / 180;
 // a little lower there, so they keep candidates slightly below the final minimum.
 constexpr double top_level_slack = 0.1;
 constexpr double tracking_slack = 0.05;
+// From this level up, tracking keeps candidates down to min_score - coarse_score_slack.
+constexpr int coarse_tracking_level = 3;
 // Coarse peaks this far below the best angle at their position are dropped.
 constexpr float angle_peak_margin = 0.1f;
 constexpr float max_rigid_radius_px = 32;
-// Matches whose origins are closer than this fraction of the model's radius are one part.
+// Matches whose origins are closer than this fraction of the model's narrow half-width are one
+// part.
 constexpr double duplicate_origin_fraction = 0.25;
 // |cos| of the angle between an edge found by the refinement and the model's normal.
 constexpr double min_edge_agreement = 0.9;
@@ -84,6 +87,9 @@ void validate(const cv::Mat& image, const std::vector<ShapeModel>& models, const
   if (!(o.max_overlap >= 0 && o.max_overlap <= 1)) fail("options.max_overlap: expected [0, 1]");
   if (o.num_matches < 0) fail("options.num_matches: expected >= 0");
   if (o.max_candidates < 1) fail("options.max_candidates: expected >= 1");
+  if (!(o.coarse_score_slack >= 0 && o.coarse_score_slack <= 0.5)) {
+    fail("options.coarse_score_slack: expected [0, 0.5]");
+  }
   if (!(o.greediness >= 0 && o.greediness <= 1)) fail("options.greediness: expected [0, 1]");
   if (o.min_contrast < 0) fail("options.min_contrast: expected >= 0");
   if (!(o.max_tilt_deg >= 0 && o.max_tilt_deg <= 60))
@@ -474,7 +480,8 @@ bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o
   const double step = level_angle_step(ml, o.scale_max);
   const int k_angle =
       static_cast<int>(std::ceil(level_angle_step(coarser, o.scale_max) / step - 1e-9));
-  const float threshold = static_cast<float>(std::max(0.3, o.min_score - tracking_slack));
+  const double slack = level >= coarse_tracking_level ? o.coarse_score_slack : tracking_slack;
+  const float threshold = static_cast<float>(std::max(0.3, o.min_score - slack));
   const auto greediness = static_cast<float>(o.greediness);
   const bool ignore = o.polarity == Polarity::ignore;
   const int cx = static_cast<int>(pose.x) * 2, cy = static_cast<int>(pose.y) * 2;
@@ -720,6 +727,24 @@ void explain(const std::vector<cv::Point2f>& points, cv::Mat& explained) {
   }
 }
 
+// Half the model's extent across its principal axis (its radius if round): two elongated parts
+// crossing can lie with their origins well inside the radius, never inside this.
+double narrow_half_width_px(const ModelLevel& level) {
+  cv::Matx22d second_moment = cv::Matx22d::zeros();
+  for (const auto& p : level.points) {
+    second_moment += cv::Matx22d(p.x * p.x, p.x * p.y, p.x * p.y, p.y * p.y);
+  }
+  cv::Vec2d eigenvalues;
+  cv::Matx22d eigenvectors;
+  cv::eigen(second_moment, eigenvalues, eigenvectors);
+  // Rows are eigenvectors, the larger eigenvalue first: the second row is the narrow axis.
+  double extent = 0;
+  for (const auto& p : level.points) {
+    extent = std::max(extent, std::abs(eigenvectors(1, 0) * p.x + eigenvectors(1, 1) * p.y));
+  }
+  return extent;
+}
+
 // The angle as start + [0, 360): a match refined past the end of a partial range lies
 // outside it (and is dropped by the caller).
 double wrap_angle_deg(double angle_deg, const SearchOptions& o) {
@@ -803,6 +828,11 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   std::sort(found.begin(), found.end(),
             [](const Match& a, const Match& c) { return a.score > c.score; });
 
+  std::vector<double> half_width_px;
+  half_width_px.reserve(models.size());
+  for (const auto& model : models) {
+    half_width_px.push_back(narrow_half_width_px(model.levels.front()));
+  }
   std::vector<Match> kept;
   b.explained.create(image.size(), CV_8UC1);
   b.explained.setTo(0);
@@ -811,7 +841,7 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
     // Two parts cannot lie with their origins this close; a second match there (say, a part
     // of the model on the other side of a symmetric part) is one on the same part.
     const double too_close_px =
-        duplicate_origin_fraction * model.levels.front().radius_px * m.scale;
+        duplicate_origin_fraction * half_width_px[static_cast<std::size_t>(m.model_id)] * m.scale;
     const bool duplicate = std::any_of(kept.begin(), kept.end(), [&](const Match& k) {
       return std::hypot(k.x_px - m.x_px, k.y_px - m.y_px) < too_close_px;
     });

@@ -457,11 +457,8 @@ TEST(Search, OverlappingPartsAreBothKept) {
   }
 }
 
-TEST(Search, ASymmetricPartGivesOneMatchNotOnePerEquallyGoodAngle) {
-  // A washer looks the same at every angle and a link with two eyes at two: each is still
-  // one part, so one match.
-  Shape washer;
-  washer.polygons = {{testing::circle({0, 0}, 35), true}, {testing::circle({0, 0}, 15), false}};
+// A link with two eyes, 88 px long and 28 px wide: it looks the same turned by 180 deg.
+Shape link_part() {
   Shape link;
   std::vector<cv::Point2d> outline;
   for (int i = 0; i <= 180; ++i) {  // two half circles of radius 14 joined by straight sides
@@ -474,6 +471,15 @@ TEST(Search, ASymmetricPartGivesOneMatchNotOnePerEquallyGoodAngle) {
   }
   link.polygons = {
       {outline, true}, {testing::circle({30, 0}, 6), false}, {testing::circle({-30, 0}, 6), false}};
+  return link;
+}
+
+TEST(Search, ASymmetricPartGivesOneMatchNotOnePerEquallyGoodAngle) {
+  // A washer looks the same at every angle and a link with two eyes at two: each is still
+  // one part, so one match.
+  Shape washer;
+  washer.polygons = {{testing::circle({0, 0}, 35), true}, {testing::circle({0, 0}, 15), false}};
+  Shape link = link_part();
   for (const auto* shape : {&washer, &link}) {
     const ShapeModel model = train(*shape);
     const Pose truth{80.35, 79.8, 33};
@@ -489,6 +495,32 @@ TEST(Search, ASymmetricPartGivesOneMatchNotOnePerEquallyGoodAngle) {
                 angle_bound_deg)
           << describe(matches.front());
     }
+  }
+}
+
+TEST(Search, TwoElongatedPartsCrossingWithTheirOriginsCloseAreBothFound) {
+  // Links crossing at 60 deg, their centres 8 px apart: well inside a link's radius (44 px),
+  // but two parts all the same, as their outlines only cross.
+  const Shape link = link_part();
+  const ShapeModel model = train(link);
+  const std::vector<Pose> truth{{100.3, 100.6, 20}, {106.6, 95.7, 80}};
+  const cv::Mat image = draw({200, 200}, {{link, truth[0]}, {link, truth[1]}});
+  SearchOptions options;
+  options.min_score = 0.5;
+  const auto matches = find_shape_models(image, {model}, options);
+  EXPECT_EQ(matches.size(), 2u);
+  for (const auto& t : truth) {
+    const auto m =
+        std::min_element(matches.begin(), matches.end(), [&](const Match& a, const Match& b) {
+          return position_error_px(a, t) < position_error_px(b, t);
+        });
+    ASSERT_NE(m, matches.end()) << describe(t);
+    EXPECT_LE(position_error_px(*m, t), degraded_position_bound_px)
+        << describe(*m) << " / " << describe(t);
+    EXPECT_LE(std::min(angle_error_deg(m->angle_deg, t.angle_deg),
+                       angle_error_deg(m->angle_deg, t.angle_deg + 180)),
+              degraded_angle_bound_deg)
+        << describe(*m) << " / " << describe(t);
   }
 }
 
@@ -730,6 +762,8 @@ TEST(Errors, BadSearchInputsNameTheArgument) {
   EXPECT_NE(with([](SearchOptions& o) { o.num_matches = -1; }).find("num_matches"),
             std::string::npos);
   EXPECT_NE(with([](SearchOptions& o) { o.max_candidates = 0; }).find("max_candidates"),
+            std::string::npos);
+  EXPECT_NE(with([](SearchOptions& o) { o.coarse_score_slack = -0.1; }).find("coarse_score_slack"),
             std::string::npos);
 }
 

@@ -11,74 +11,20 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgproc.hpp>
 #include <sstream>
-#include <thread>
 
 #include "binpick/bus/bus.hpp"
-#include "binpick/calib/calib_io.hpp"
-#include "binpick/cell/cell_config.hpp"
-#include "binpick/cell/cell_data.hpp"
-#include "binpick/geometry/pose.hpp"
 #include "binpick/process/child.hpp"
 #include "binpick/testing/env.hpp"
 #include "binpick/testing/temp_dir.hpp"
-#include "binpick/vision/shape_model.hpp"
+#include "drawn_part.hpp"
 
 using namespace binpick;
+using namespace binpick::detector::testing;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-void use_source_config() {
-  setenv("BINPICK_CONFIG_DIR", (testkit::source_dir() + "/config").c_str(), 1);
-}
-
-std::string detector_binary() {
-  return testkit::binary_path(bus::Participant::vendor(), "bin", "binpick-detector");
-}
-
-cell::CellConfig reference_cell() {
-  return cell::load_cell_config(testkit::source_dir() + "/config/cell.yaml");
-}
-
-// A ring with a notch (so that its angle is defined) drawn at `centre`.
-cv::Mat drawn_part(cv::Point centre, double angle_deg) {
-  cv::Mat image(480, 640, CV_8UC1, cv::Scalar(60));
-  cv::circle(image, centre, 40, cv::Scalar(200), -1, cv::LINE_AA);
-  cv::circle(image, centre, 15, cv::Scalar(60), -1, cv::LINE_AA);
-  const double a = angle_deg * CV_PI / 180;
-  const cv::Point tip(centre.x + static_cast<int>(std::lround(40 * std::cos(a))),
-                      centre.y + static_cast<int>(std::lround(40 * std::sin(a))));
-  cv::line(image, centre, tip, cv::Scalar(60), 8, cv::LINE_AA);
-  return image;
-}
-
-// Calibration from the nominal rig and, unless `model` is false, the drawn part registered.
-cell::CellData write_data(const std::string& root, bool calibration, bool model) {
-  const auto cell = reference_cell();
-  const cell::CellData data(root);
-  if (calibration) {
-    calib::StereoCalibration stereo;
-    stereo.rig = cell.nominal_rig;
-    std::filesystem::create_directories(data.stereo_file().parent_path());
-    calib::write_stereo_file(data.stereo_file().string(), stereo);
-    calib::HandEyeCalibration hand_eye;
-    hand_eye.camera_in_flange = cell.nominal_rig.left_in_flange;
-    calib::write_hand_eye_file(data.hand_eye_file().string(), hand_eye, calib::HandEyeMethod::park);
-  }
-  cell::PartRegistration registration;
-  registration.part = "ring";
-  registration.overview_models.push_back({.file = "overview_0.yml", .distance = 1.4});
-  cell::write_registration(data, registration);
-  if (model) {
-    vision::save_shape_model(
-        vision::create_shape_model(drawn_part({320, 240}, 0), cv::Rect(270, 190, 101, 101)),
-        (data.part_folder("ring") / "overview_0.yml").string());
-  }
-  return data;
-}
 
 struct Run {
   int exit_code = -1;
@@ -147,17 +93,7 @@ TEST(DetectorProcess, AnswersAnOverviewFrameAndStopsOnSigterm) {
                            std::to_string(domain), "--log-level", "warn"});
 
   const auto cell = reference_cell();
-  msg::StereoFrame f;
-  f.header = {.cell_id = cell.cell_id, .source = "test", .request_id = 42};
-  f.purpose = msg::CapturePurpose::overview;
-  f.flange_pose = geometry::to_msg(cell::overview_camera_pose(cell) *
-                                   cell.nominal_rig.left_in_flange.inverse());
-  const cv::Mat image = drawn_part({250, 300}, 30);
-  f.left = {.width = 640,
-            .height = 480,
-            .step = 640,
-            .encoding = msg::ImageEncoding::mono8,
-            .data = {image.datastart, image.dataend}};
+  const auto f = overview_frame(cell, 42, drawn_part({250, 300}, 30));
   std::optional<msg::Candidates> reply;
   for (auto deadline = Clock::now() + 30s; !reply && Clock::now() < deadline;) {
     frames.write(f);  // until the detector is up: volatile frames before it matched are lost

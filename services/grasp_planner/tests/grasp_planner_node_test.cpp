@@ -341,11 +341,10 @@ class Cell {
   // Sends the estimate (resent with the same id, as a request racing discovery may be lost;
   // RobotState with every try, as the gateway streams it) until the GraspPlan of `source`
   // comes.
-  // The reply of `source`; with `wait_for_robot_state`, a "no robot state" reply is not
-  // final (the planner answers a resend anew once it has one).
+  // The reply of `source`; with `wait_until_ready`, a busy reply ("not ready": no RobotState
+  // or Candidates yet) is not final (the planner answers a resend anew once it has them).
   msg::GraspPlan plan(const msg::PoseEstimate& estimate,
-                      const std::string& source = "grasp-planner-1",
-                      bool wait_for_robot_state = true) {
+                      const std::string& source = "grasp-planner-1", bool wait_until_ready = true) {
     const auto deadline = Clock::now() + 10s;
     auto resend = Clock::now();
     while (Clock::now() < deadline) {
@@ -353,7 +352,7 @@ class Cell {
         if (it->header.request_id == estimate.header.request_id && it->header.source == source) {
           auto p = *it;
           received_.erase(it);
-          if (wait_for_robot_state && p.reason.starts_with("no robot state")) break;
+          if (wait_until_ready && p.status == msg::Status::busy) break;
           return p;
         }
       }
@@ -399,17 +398,27 @@ const Eigen::Isometry3d flat_hub = at(0.65, 0, 0, 0.2);            // in the bin
 
 TEST(GraspPlannerNode, AnswersPoseEstimatesWithPlansRefusalsAndRejections) {
   Cell cell;
-  // Before any RobotState: no start for the path, so no plan, and not remembered.
+  // Before any RobotState: no start for the path, so busy (not a refusal), not remembered.
   const auto early = cell.plan(estimate(10, flat_hub), "grasp-planner-1", false);
-  EXPECT_EQ(early.status, msg::Status::failed);
-  EXPECT_TRUE(early.reason.starts_with("no robot state")) << early.reason;
+  EXPECT_EQ(early.status, msg::Status::busy);
+  EXPECT_TRUE(early.reason.starts_with("not ready: no RobotState")) << early.reason;
 
   cell.robot_at(fine_view);
+  // The robot, but no overview's Candidates: it would plan blind to the other parts.
+  msg::GraspPlan blind;
+  for (auto deadline = Clock::now() + 10s;
+       !blind.reason.starts_with("not ready: no Candidates") && Clock::now() < deadline;) {
+    blind = cell.plan(estimate(10, flat_hub), "grasp-planner-1", false);  // RobotState may race
+  }
+  EXPECT_EQ(blind.status, msg::Status::busy);
+  EXPECT_TRUE(blind.reason.starts_with("not ready: no Candidates")) << blind.reason;
+
   msg::GraspPlan plan;
   plan.status = msg::Status::failed;
   for (auto deadline = Clock::now() + 10s;
        plan.status != msg::Status::ok && Clock::now() < deadline;) {
-    plan = cell.plan(estimate(10, flat_hub));  // the same id: a plan once RobotState is in
+    cell.overview({candidate(1, {0.65, 0, 0}, 0)});
+    plan = cell.plan(estimate(10, flat_hub));  // the same id: a plan once both are in
   }
   ASSERT_EQ(plan.status, msg::Status::ok) << plan.reason;
   EXPECT_EQ(plan.header.source, "grasp-planner-1");

@@ -63,6 +63,7 @@ TEST(GraspPlannerProcess, AnswersAPoseEstimateWithTheSettingsPlaceAndStopsOnSigt
   bus::Participant peer({.domain_id = domain, .name = "peers", .qos = testkit::qos_config()});
   bus::Publisher<msg::RobotState> gateway(peer, bus::topics::robot_state);
   bus::Publisher<msg::PoseEstimate> estimator(peer, bus::topics::pose_estimate);
+  bus::Publisher<msg::Candidates> detector(peer, bus::topics::candidates);
   bus::Subscriber<msg::GraspPlan> plans(peer, bus::topics::grasp_plan);
   process::Child planner(planner_binary(),
                          {"--config", settings, "--data", dir.path() + "/data", "--domain",
@@ -79,10 +80,16 @@ TEST(GraspPlannerProcess, AnswersAPoseEstimateWithTheSettingsPlaceAndStopsOnSigt
   estimate.part = "wheel_hub";
   estimate.pose =
       geometry::to_msg(Eigen::Translation3d(0.65, 0, 0) * Eigen::Isometry3d::Identity());
+  // The overview the estimate's candidate came from: nothing else in the bin.
+  msg::Candidates overview;
+  overview.header = {.cell_id = "cell-1", .source = "test", .request_id = 41};
+  overview.status = msg::Status::ok;
   std::optional<msg::GraspPlan> plan;
-  // Until the process is up and has a RobotState: then the same id gets its plan.
+  // Until the process is up and has a RobotState and the overview: then the same id gets its
+  // plan.
   for (auto deadline = Clock::now() + 30s; Clock::now() < deadline;) {
     gateway.write(state);
+    detector.write(overview);
     estimator.write(estimate);
     plans.wait_for_data(300ms);
     for (auto& p : plans.take()) {

@@ -219,6 +219,30 @@ TEST_F(GatewayLogic, StopsAMovingRobotOnceWhenTheSequencerFallsSilent) {
   EXPECT_TRUE(gateway_.tick(now_, 2.0).send.empty());
 }
 
+TEST_F(GatewayLogic, AMotionItStoppedForSilenceEndsAsInterruptedOnItsPath) {
+  connect();
+  auto out = gateway_.submit(move(31, {waypoint(0.6, 0, 0.5)}), now_);
+  ASSERT_TRUE(only<protocol::MoveLinear>(out));
+  const auto id = only<protocol::MoveLinear>(out)->id;
+  auto moving = state_at(0.55);
+  moving.moving = true;
+  gateway_.on_message(moving, now_);
+  ASSERT_TRUE(only<protocol::Stop>(gateway_.tick(now_, 1.2)));
+  out = gateway_.on_message(protocol::Error{id, protocol::Code::stopped, "stopped by STOP"}, now_);
+  ASSERT_EQ(out.results.size(), 1u);
+  EXPECT_EQ(out.results[0].status, msg::Status::failed);
+  EXPECT_EQ(out.results[0].reason.rfind(msg::kInterruptedMotion, 0), 0u) << out.results[0].reason;
+  // An operator's STOP is no such thing: its STOPPED is a plain failure.
+  out = gateway_.submit(move(32, {waypoint(0.6, 0, 0.5)}), now_);
+  const auto next = only<protocol::MoveLinear>(out)->id;
+  gateway_.submit(
+      msg::RobotCommand{.header = {.request_id = 33}, .kind = msg::RobotCommandKind::stop}, now_);
+  out =
+      gateway_.on_message(protocol::Error{next, protocol::Code::stopped, "stopped by STOP"}, now_);
+  ASSERT_EQ(out.results.size(), 1u);
+  EXPECT_EQ(out.results[0].reason.find(msg::kInterruptedMotion), std::string::npos);
+}
+
 TEST_F(GatewayLogic, ClearsItsOwnHeartbeatLostFaultButNotACollision) {
   connect();
   auto s = state_at(0.5);
@@ -228,6 +252,8 @@ TEST_F(GatewayLogic, ClearsItsOwnHeartbeatLostFaultButNotACollision) {
   s.fault = protocol::Code::heartbeat_lost;
   EXPECT_TRUE(only<protocol::Reset>(gateway_.on_message(s, now_)));
   EXPECT_TRUE(gateway_.on_message(s, now_).send.empty());  // once per link
+  // While it is being cleared it is no fault of the robot's (a sequencer would stop for it).
+  EXPECT_EQ(gateway_.fault_reason(), "");
 }
 
 TEST(GatewayRestart, AJournaledRequestIsResentWithItsIdsAndNeverToANewControllerBoot) {
@@ -255,6 +281,8 @@ TEST(GatewayRestart, AJournaledRequestIsResentWithItsIdsAndNeverToANewController
     out = g.on_message(protocol::Error{first, protocol::Code::heartbeat_lost, "link lost"}, 0);
     ASSERT_EQ(out.results.size(), 1u);
     EXPECT_EQ(out.results[0].status, msg::Status::failed);
+    // Stopped on its path by the controller's link rule: the sequencer may go on with it.
+    EXPECT_EQ(out.results[0].reason.rfind(msg::kInterruptedMotion, 0), 0u) << out.results[0].reason;
     // A new request gets a new, higher id.
     out = g.submit(move(22, {waypoint(0.6, 0, 0.5)}), 0);
     ASSERT_TRUE(only<protocol::MoveLinear>(out));

@@ -67,8 +67,11 @@ class Harness {
   void feed(const Replies& r) {
     for (const auto& x : r.results) take(strategy.command_result(x, now()));
     for (const auto& x : r.states) take(strategy.robot_state(x, now()));
-    for (const auto& x : r.candidates) take(strategy.candidates(x, now()));
-    for (const auto& x : r.poses) take(strategy.pose(x, now()));
+    // A hot-standby pair answers each vision request twice.
+    for (int copy = 0; copy < (standby_pair ? 2 : 1); ++copy) {
+      for (const auto& x : r.candidates) take(strategy.candidates(x, now()));
+      for (const auto& x : r.poses) take(strategy.pose(x, now()));
+    }
     for (const auto& x : r.plans) take(strategy.plan(x, now()));
   }
   void start(FakeCell& cell) {
@@ -124,6 +127,7 @@ class Harness {
   }
 
   Strategy strategy;
+  bool standby_pair = false;  // two detectors and two pose-estimators
   double t = 0;
   std::vector<PickEntry> journaled;
   std::vector<msg::PickRecord> records;
@@ -224,6 +228,24 @@ TEST(Strategy, EmptiesATwoPartBinAndSaysBinEmpty) {
   int grasps = 0;
   for (const auto& c : h.sent_commands) grasps += has_kind(c, msg::WaypointKind::grasp);
   EXPECT_EQ(grasps, 2);
+}
+
+// Hot standby (DESIGN §6): the first reply of a request id is used, the standby's second one
+// changes nothing; the bin is emptied as with one instance of each.
+TEST(Strategy, AStandbyPairsSecondRepliesChangeNothing) {
+  FakeCell cell({{.id = 1, .score = 0.8}, {.id = 2, .score = 0.95}});
+  Harness h;
+  h.standby_pair = true;
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (2 picked)");
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2, 1}));
+  ASSERT_EQ(h.records.size(), 2u);
+  for (const auto& r : h.records) EXPECT_EQ(r.attempts, 1u);
+  int grasps = 0;
+  for (const auto& c : h.sent_commands) grasps += has_kind(c, msg::WaypointKind::grasp);
+  EXPECT_EQ(grasps, 2);
+  EXPECT_EQ(cell.captures.size(), 5u + 2u);  // as with one instance: 5 overviews, 2 fine views
 }
 
 // A part the straight overview misses (here: the second overview's) is found from a tilted one;
@@ -578,7 +600,7 @@ TEST(Journal, RestartNeverReusesAPickIdAndContinuesTheOpenPick) {
   EXPECT_GT(h.sent_commands.front().header.request_id, third.recovered().last_request_id);
 }
 
-TEST(Journal, AnOpenPickBeforeTheGraspIsClosedAfterARestart) {
+TEST(Journal, AnOpenPickBeforeTheGraspGoesOnUnderItsIdAfterARestart) {
   const testkit::TempDir dir;
   const auto path = dir.path() + "/j.jsonl";
   PickEntry e;
@@ -588,6 +610,7 @@ TEST(Journal, AnOpenPickBeforeTheGraspIsClosedAfterARestart) {
   e.attempt = 2;
   e.record.pick_id = 7;
   e.record.part = "wheel_hub";
+  e.record.started_ns = 1'700'000'000'000'000'000;
   {
     PickJournal j(path);
     j.append(e);
@@ -598,12 +621,84 @@ TEST(Journal, AnOpenPickBeforeTheGraspIsClosedAfterARestart) {
   FakeCell cell({{.id = 1}});
   Harness h({}, j.recovered());
   h.start(cell);
-  ASSERT_GE(h.records.size(), 1u);
-  EXPECT_EQ(h.records[0].pick_id, 7u);
-  EXPECT_EQ(h.records[0].reason.rfind("interrupted: ", 0), 0u);
   h.run(cell);
-  EXPECT_EQ(h.records.back().pick_id, 8u);
-  EXPECT_EQ(h.records.back().status, msg::Status::ok);
+  EXPECT_TRUE(h.saw("recover"));
+  // Nothing touched the part: a new look, and its first candidate is pick 7, started when
+  // pick 7 did. One part, one record.
+  ASSERT_EQ(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].pick_id, 7u);
+  EXPECT_EQ(h.records[0].status, msg::Status::ok);
+  EXPECT_EQ(h.records[0].started_ns, e.record.started_ns);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+}
+
+TEST(Journal, AnOpenPickAtTheLiftWithAnEmptyGripperIsClosedAsDropped) {
+  PickEntry e;
+  e.pick_id = 4;
+  e.state = "lift";
+  e.request_id = 555;
+  e.record.pick_id = 4;
+  e.record.part = "wheel_hub";
+  msg::Waypoint up;
+  up.flange_pose.position = {0, 0, 1.0};
+  e.segments = {{"approach", {up}}, {"grasp", {up}}, {"lift", {up}}, {"place", {up}}};
+  e.segment = 2;
+  FakeCell cell({{.id = 1}});
+  ASSERT_FALSE(cell.state().holding_part);
+  Harness h({}, JournalContents{.last_pick_id = 4, .last_request_id = 555, .open = e});
+  h.start(cell);
+  ASSERT_GE(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].pick_id, 4u);
+  EXPECT_EQ(h.records[0].reason.rfind("dropped: ", 0), 0u) << h.records[0].reason;
+  for (const auto& c : h.sent_commands) EXPECT_NE(c.header.request_id, 555u) << "no lift again";
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+}
+
+TEST(Strategy, AMotionTheGatewayStoppedForSilenceGoesOnUnderANewId) {
+  FakeCell cell({{.id = 1}});
+  Harness h;
+  h.start(cell);
+  h.step_until(cell, msg::WaypointKind::grasp);
+  const auto stopped = h.commands.front();
+  h.commands.pop_front();
+  msg::RobotCommandResult r;
+  r.header.request_id = stopped.header.request_id;
+  r.status = msg::Status::failed;
+  r.reason = std::string(msg::kInterruptedMotion) +
+             " (the sequencer fell silent); MOVE_LINEAR 9: STOPPED: stopped by STOP";
+  h.take(h.strategy.command_result(r, h.now()));
+  EXPECT_TRUE(h.saw("resume"));
+  ASSERT_EQ(h.commands.size(), 1u);
+  EXPECT_NE(h.commands.front().header.request_id, stopped.header.request_id);
+  EXPECT_EQ(h.commands.front().waypoints, stopped.waypoints);
+  EXPECT_EQ(h.journaled.back().request_id, h.commands.front().header.request_id)
+      << "journaled before it goes out";
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+  ASSERT_EQ(h.records.size(), 1u);
+  EXPECT_EQ(h.records[0].status, msg::Status::ok);
+}
+
+TEST(Strategy, ARestartedPeerGetsThePendingRequestAgainWithoutWaitingItsDeadline) {
+  FakeCell cell({{.id = 1}});
+  cell.detector_dead = true;
+  Harness h;
+  h.start(cell);
+  while (h.step(cell)) {
+  }
+  ASSERT_EQ(cell.captures.size(), 1u);  // the overview's, which no detector answered
+  const auto first = cell.captures.front().header.request_id;
+  cell.detector_dead = false;  // restarted
+  h.take(h.strategy.peer_ready("detector-1", h.now()));
+  h.t += 0.5;
+  h.take(h.strategy.tick(h.now()));
+  ASSERT_EQ(h.captures.size(), 1u);
+  EXPECT_EQ(h.captures.front().header.request_id, first) << "the same request again";
+  h.run(cell);
+  EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+  // Not a try: no deadline ran out before the restarted detector answered.
+  for (const auto& ev : h.events) EXPECT_NE(ev.detail.rfind("try ", 0), 0u) << ev.detail;
 }
 
 TEST(Journal, LinesRoundTrip) {

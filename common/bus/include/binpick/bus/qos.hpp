@@ -36,7 +36,7 @@ struct TransportSettings {
   std::vector<std::string> peers;
   // Highest participant index probed on each peer (both vendors).
   std::uint32_t max_participants_per_host = 32;
-  bool shared_memory = true;  // Fast DDS shared-memory transport (same host only)
+  bool shared_memory = false;  // Fast DDS shared-memory transport (same host only)
   std::uint32_t shm_segment_bytes = 32u << 20;
   std::uint32_t socket_buffer_bytes = 4u << 20;  // UDP send and receive buffers
   std::uint32_t max_message_bytes = 65500;

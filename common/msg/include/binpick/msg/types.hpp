@@ -162,6 +162,13 @@ struct RobotCommand {
   bool operator==(const RobotCommand&) const = default;
 };
 
+// A failed RobotCommandResult whose reason starts with this: the motion was stopped on its
+// path by a safety rule — the gateway's, when the sequencer fell silent, or the controller's,
+// when the gateway's link dropped (DESIGN §6) — not by a collision or a fault of the robot.
+// The robot stands on the planned path: the sequencer may go on with the rest of the motion,
+// as a new request.
+inline constexpr const char* kInterruptedMotion = "interrupted: stopped on its path";
+
 struct RobotCommandResult {
   Header header;
   Status status = Status::ok;

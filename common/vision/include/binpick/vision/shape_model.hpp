@@ -97,6 +97,11 @@ struct SearchOptions {
   // (polarity ignored above all) clutter fills a small budget before every part's true pose
   // is in it; each one more costs a tracking.
   int max_candidates = 256;
+  // How far below min_score a candidate may score on level 3 and coarser before it is dropped
+  // (finer levels: 0.05). A part tilted or partly hidden on a pile scores lower there (its
+  // features blur into its neighbours') and recovers on the finer levels; 0.15 found 4 more
+  // of 75 such parts in `binpick bench detector`'s pile search, at ~1.4x its time.
+  double coarse_score_slack = 0.05;
   // > 0: the model may be seen as a plane tilted up to this much from the view it was
   // trained in (a part lying askew): the two finest levels then fit an affine map.
   double max_tilt_deg = 0;
