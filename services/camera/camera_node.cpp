@@ -23,8 +23,6 @@ msg::Image to_image(const cv::Mat& grey) {
   return image;
 }
 
-constexpr std::chrono::milliseconds kFirstStateWait{3000};
-
 }  // namespace
 
 std::optional<std::string> state_problem(const std::optional<msg::RobotState>& state,
@@ -99,10 +97,8 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
   std::optional<msg::RobotState> robot;
   {
     std::unique_lock lock(mutex_);
-    // A camera just (re)started waits longer for its first RobotState: discovery of the
-    // gateway can take a second or two.
     const auto wait =
-        robot_ ? settings_.state_wait : std::max(settings_.state_wait, kFirstStateWait);
+        robot_ ? settings_.state_wait : std::max(settings_.state_wait, settings_.first_state_wait);
     robot_changed_.wait_for(lock, wait, [&] {
       return !state_problem(robot_, service::now_ns(), settings_.max_state_age);
     });

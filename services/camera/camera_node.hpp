@@ -23,6 +23,9 @@ struct NodeSettings {
   // A capture asked for right after a motion may see a RobotState of the motion still (the
   // gateway's stream lags it by a sample or two): it waits this long for one that allows it.
   std::chrono::milliseconds state_wait{500};
+  // A camera just (re)started waits this long for its first RobotState: discovery of the
+  // gateway can take a second or two, and a failed frame would cost the sequencer a look.
+  std::chrono::milliseconds first_state_wait{3000};
   std::size_t remembered_frames = 4;  // replies kept for repeated request ids
 };
 

@@ -48,6 +48,7 @@ settings file (every key optional):
   v4l2: {left: /dev/video0, right: /dev/video1, width: 640, height: 480}
   max_state_age_ms: 500      # an older RobotState is not the robot's pose now
   state_wait_ms: 500         # how long a capture waits for a RobotState that allows it
+  first_state_wait_ms: 3000  # the same for the first RobotState after a (re)start
 )"};
 
 struct Settings {
@@ -65,7 +66,7 @@ Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"backend", "files", "v4l2", "max_state_age_ms", "state_wait_ms"});
+      {"backend", "files", "v4l2", "max_state_age_ms", "state_wait_ms", "first_state_wait_ms"});
   if (const auto v = top.optional("backend"))
     s.backend = static_cast<int>(v->as_choice({kBackends[0], kBackends[1], kBackends[2]}));
   if (const auto v = top.optional("files")) {
@@ -84,6 +85,8 @@ Settings load_settings(const std::string& path) {
       top.get("max_state_age_ms", std::int64_t{s.node.max_state_age.count()}, 1, 60000));
   s.node.state_wait = std::chrono::milliseconds(
       top.get("state_wait_ms", std::int64_t{s.node.state_wait.count()}, 0, 10000));
+  s.node.first_state_wait = std::chrono::milliseconds(
+      top.get("first_state_wait_ms", std::int64_t{s.node.first_state_wait.count()}, 0, 60000));
   return s;
 }
 

@@ -73,7 +73,7 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
   // request still waits in the camera when the next one is asked.
   camera::CameraNode node(
       runtime, std::make_unique<camera::FilesBackend>(camera::find_stereo_pairs(dir.path())),
-      {.state_wait = 300ms});
+      {.state_wait = 300ms, .first_state_wait = 300ms});
 
   bus::Participant peer({.domain_id = domain, .name = "peers", .qos = testkit::qos_config()});
   bus::Publisher<msg::RobotState> gateway(peer, bus::topics::robot_state);
