@@ -145,6 +145,9 @@ class ParticipantImpl {
     pqos.transport().listen_socket_buffer_size = buffer;
 
     auto& builtin = pqos.wire_protocol().builtin;
+    // A restarted service must be found within a second (DESIGN §6: a crash costs seconds): a
+    // peer that misses its first announcements would otherwise wait for the next one, 3 s on.
+    builtin.discovery_config.leaseDuration_announcementperiod = {1, 0};
     if (!t.peers.empty()) {
       for (const auto& peer : t.peers) builtin.initialPeersList.push_back(udp_locator(peer));
       // A metatraffic unicast locator of our own replaces the default multicast one, so
