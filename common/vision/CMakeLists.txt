@@ -1,8 +1,8 @@
-binpick_find_opencv(core imgproc)
+binpick_find_opencv(core imgproc calib3d)
 find_package(Eigen3 REQUIRED)
 binpick_add_library(binpick_vision SOURCES src/shape_model.cpp src/search.cpp src/model_io.cpp
-  src/circle_feature.cpp src/triangulation.cpp src/object_frame.cpp
-  PUBLIC_LIBS opencv::core binpick_geometry Eigen3::Eigen PRIVATE_LIBS opencv::imgproc)
+  src/circle_feature.cpp src/triangulation.cpp src/object_frame.cpp src/stereo_surface.cpp
+  PUBLIC_LIBS opencv::core binpick_geometry Eigen3::Eigen PRIVATE_LIBS opencv::imgproc opencv::calib3d)
 if(BINPICK_TESTS)
   binpick_find_opencv(imgcodecs)
   binpick_add_test(vision_test

@@ -196,6 +196,10 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
   grasp::Request request;
   request.part = estimate.part;
   request.pose = estimate.pose;
+  if (settings_.measured_surface) {
+    request.surface.reserve(estimate.surface.size());
+    for (const auto& p : estimate.surface) request.surface.emplace_back(p.x, p.y, p.z);
+  }
   {
     const std::lock_guard lock(mutex_);
     // Busy, not refused: a planner just (re)started may not have heard the robot or the
@@ -221,8 +225,9 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     char timing[96];
-    std::snprintf(timing, sizeof timing, " (%zu attempts, %zu other parts) in %.2f ms",
-                  plan.attempts.size(), request.others.size(), ms);
+    std::snprintf(timing, sizeof timing,
+                  " (%zu attempts, %zu other parts, %zu surface points) in %.2f ms",
+                  plan.attempts.size(), request.others.size(), request.surface.size(), ms);
     BINPICK_LOG(info, id) << estimate.part << " candidate " << estimate.candidate_id << ": "
                           << (plan.ok() ? "plan " : "refused: ") << plan.reason << timing;
     if (plan.ok()) {

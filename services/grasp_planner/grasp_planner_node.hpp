@@ -30,7 +30,10 @@ struct NodeSettings {
   grasp::PlannerConfig planner;
   // The other candidates of the latest overview become obstacles at their rough positions.
   bool others_from_candidates = true;
-  double rough_margin = 0.003;        // those rough neighbours grown by this [m]
+  double rough_margin = 0.003;  // those rough neighbours grown by this [m]
+  // The surface the pose estimator measured (PoseEstimate.surface) is an obstacle where it is
+  // not the part to grasp: neighbours the overview missed, parts on edge.
+  bool measured_surface = true;
   std::size_t remembered_plans = 16;  // replies kept for repeated request ids
 };
 

@@ -24,11 +24,12 @@ The grasp planner (DESIGN §9, common/grasp). Answers every PoseEstimate with a 
 same request_id): the part's taught grasps moved by its estimated pose, tried in every
 symmetry rotation, the bin-border rule, pre-grasp / grasp / lift / via / place waypoints of
 the flange, collision checks of the gripper, forearm and jaws along the whole path (from the
-flange of the robot gateway's latest RobotState) against the bin and the other known parts;
-the best collision-free grasp wins. Otherwise GraspPlan is FAILED with a reason starting with
-the refusal's name: no_grasp, flipped, too_steep, on_edge, out_of_reach, collision_bin,
-collision_part; "no pose: ..." for an estimate that failed, "no robot state: ..." before the
-first RobotState. An unknown part or a bad pose (not finite, quaternion not unit) is REJECTED.
+flange of the robot gateway's latest RobotState) against the bin, the other known parts and
+the surface the pose estimator measured (PoseEstimate.surface, less the part to grasp's own
+points); the best collision-free grasp wins. Otherwise GraspPlan is FAILED with a reason
+starting with the refusal's name: no_grasp, flipped, too_steep, on_edge, out_of_reach,
+collision_bin, collision_part, collision_surface; "no pose: ..." for an estimate that failed,
+"no robot state: ..." before the first RobotState. An unknown part or a bad pose (not finite, quaternion not unit) is REJECTED.
 A repeated request_id gets the same GraspPlan again.
 
 Taught grasps come from the cell data folder (--data, or cell.yaml's data_folder):
@@ -49,6 +50,8 @@ settings file (every key optional; defaults shown):
   parts: []                        # of the registered parts; empty: all registered ones
   others_from_candidates: true
   rough_margin_mm: 3               # those neighbours grown by this
+  measured_surface: true           # PoseEstimate.surface is an obstacle (collision_surface)
+  surface_target_margin_mm: 6      #   but for its points this near the part to grasp
   clearance_mm: 3                  # every proxy grown by this against every obstacle
   approach_distance_mm: 100        # pre-grasp: back along the approach
   lift_clearance_mm: 50            # the held part's lowest point above the walls' top
@@ -78,9 +81,10 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   grasp_planner::NodeSettings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"parts", "others_from_candidates", "rough_margin_mm", "clearance_mm", "approach_distance_mm",
-       "lift_clearance_mm", "max_tilt_deg", "steep_tilt_deg", "max_vertical_tilt_deg",
-       "border_width_mm", "place", "speeds", "workspace", "max_reach_m", "gripper"});
+      {"parts", "others_from_candidates", "rough_margin_mm", "measured_surface",
+       "surface_target_margin_mm", "clearance_mm", "approach_distance_mm", "lift_clearance_mm",
+       "max_tilt_deg", "steep_tilt_deg", "max_vertical_tilt_deg", "border_width_mm", "place",
+       "speeds", "workspace", "max_reach_m", "gripper"});
   if (const auto v = top.optional("parts")) {
     for (const auto& item : v->as_list()) {
       const std::string name = item.as_string();
@@ -91,7 +95,10 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   }
   s.others_from_candidates = top.get("others_from_candidates", s.others_from_candidates);
   s.rough_margin = top.get("rough_margin_mm", s.rough_margin / mm, 0, 100) * mm;
+  s.measured_surface = top.get("measured_surface", s.measured_surface);
   auto& p = s.planner;
+  p.surface_target_margin =
+      top.get("surface_target_margin_mm", p.surface_target_margin / mm, 0.1, 100) * mm;
   p.clearance = top.get("clearance_mm", p.clearance / mm, 0.1, 100) * mm;
   p.approach_distance = top.get("approach_distance_mm", p.approach_distance / mm, 1, 1000) * mm;
   p.lift_clearance = top.get("lift_clearance_mm", p.lift_clearance / mm, 1, 1000) * mm;

@@ -34,18 +34,43 @@ settings file (every key optional):
   search_radius_mm: 50       # the match is searched this far around the candidate hint
   max_tilt_deg: 30           # parts lying askew up to this much are followed
   min_score: 0.5             # of the fine model's match
+  surface:                   # what the frame shows, for the planner's collision checks
+    measure: true            # false: PoseEstimate.surface stays empty
+    image_scale: 0.25        # of the images block-matched (0.25..1)
+    depth_mm: [300, 700]     # from the left camera, the range searched
+    cell_mm: 4               # one point per cell of this grid
   remembered_replies: 16     # replies kept for repeated request ids
+
+With a pose, the PoseEstimate also carries the surface both images show (semi-global block
+matching of the rectified pair): one point per cell in the base frame, the part's own among
+them. The grasp planner keeps the gripper out of it wherever no part model explains it.
 )"};
 
 pose_estimator::NodeSettings load_settings(const std::string& path) {
   pose_estimator::NodeSettings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"search_radius_mm", "max_tilt_deg", "min_score", "remembered_replies"});
+      {"search_radius_mm", "max_tilt_deg", "min_score", "surface", "remembered_replies"});
   s.search.search_radius =
       top.get("search_radius_mm", s.search.search_radius * 1e3, 1.0, 500.0) * 1e-3;
   s.search.max_tilt_deg = top.get("max_tilt_deg", s.search.max_tilt_deg, 0.0, 60.0);
   s.search.min_score = top.get("min_score", s.search.min_score, 0.1, 1.0);
+  if (const auto v = top.optional("surface")) {
+    const auto m = v->as_map({"measure", "image_scale", "depth_mm", "cell_mm"});
+    if (!m.get("measure", true)) {
+      s.surface.reset();
+    } else {
+      auto& o = *s.surface;
+      o.image_scale = m.get("image_scale", o.image_scale, 0.25, 1.0);
+      if (const auto depth = m.optional("depth_mm")) {
+        const auto range = depth->as_numbers(2, 10, 10000);
+        if (range[0] >= range[1]) depth->fail("expected [near, far] with near < far");
+        o.min_depth = range[0] * 1e-3;
+        o.max_depth = range[1] * 1e-3;
+      }
+      o.cell_size = m.get("cell_mm", o.cell_size * 1e3, 0.5, 100.0) * 1e-3;
+    }
+  }
   s.remembered_replies = static_cast<std::size_t>(
       top.get("remembered_replies", static_cast<std::int64_t>(s.remembered_replies), 1, 1024));
   return s;
@@ -58,7 +83,7 @@ int main(int argc, char** argv) {
   const auto settings = service::load_or_exit([&] { return load_settings(options.config_path); });
   return service::run(description, options, [&](service::Runtime& runtime) {
     // A ConfigError here (calibration, registration, model file) is the one-line exit 2.
-    auto models = pose_estimator::load_cell_models(runtime.data(), settings.search);
+    auto models = pose_estimator::load_cell_models(runtime.data(), settings);
     return std::make_unique<pose_estimator::PoseEstimatorNode>(runtime, std::move(models),
                                                                settings);
   });

@@ -1,6 +1,7 @@
 #include "pose_estimator_node.hpp"
 
 #include <chrono>
+#include <future>
 #include <optional>
 
 #include "binpick/cell/cell_data.hpp"
@@ -32,8 +33,16 @@ msg::Vector3 to_msg(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 }  // namespace
 
-CellModels load_cell_models(const cell::CellData& data, const pose::FineSearchOptions& search) {
-  CellModels models{.rig = pose::load_rig(data), .parts = {}};
+CellModels load_cell_models(const cell::CellData& data, const NodeSettings& settings) {
+  const auto& search = settings.search;
+  CellModels models{.rig = pose::load_rig(data), .parts = {}, .surface = {}};
+  if (settings.surface) {
+    try {
+      models.surface.emplace(models.rig, *settings.surface);
+    } catch (const std::invalid_argument& e) {
+      throw config::ConfigError(data.stereo_file().string(), 0, "", e.what());
+    }
+  }
   const auto parts = data.registered_parts();
   if (parts.empty()) {
     throw config::ConfigError((data.root() / "parts").string(), 0, "",
@@ -76,6 +85,12 @@ msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
   pose::PoseHint hint{.position_in_base = {position.x, position.y, position.z},
                       .angle = frame.hint.angle};
   auto& estimator = it->second;
+  // The surface is block-matched on the other core while the fine search runs.
+  std::future<std::vector<Eigen::Vector3f>> surface;
+  if (models.surface) {
+    surface = std::async(std::launch::async,
+                         [&] { return models.surface->measure(view.left, view.right); });
+  }
   pose::PartPose result;
   try {
     result = estimator.estimate(view, models.rig, hint);
@@ -109,6 +124,11 @@ msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
     out.offset = {o.translation.x(), o.translation.y(), o.translation.z(),
                   o.rpy.x(),         o.rpy.y(),         o.rpy.z()};
     out.distance_residual = result.distance_residual;
+    if (surface.valid()) {
+      for (const Eigen::Vector3f& p : surface.get()) {
+        out.surface.push_back(to_msg(left_in_base * p.cast<double>()));
+      }
+    }
   }
   return out;
 }

@@ -1,34 +1,40 @@
 // binpick-pose-estimator on the bus: StereoFrame (purpose FINE, this cell) in, PoseEstimate
-// out, echoing the request id (DESIGN §2, §6). The fine search is common/pose's; this is the
+// out, echoing the request id (DESIGN §2, §6), with the surface the frame shows for the
+// planner's collision checks. The fine search is common/pose's; this is the
 // bus edge: frames to images, results to the message, a cache of replies so a repeated
 // request id gets the same reply, and every bad frame answered rather than dropped.
 #pragma once
 
 #include <deque>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "binpick/bus/bus.hpp"
 #include "binpick/pose/part_pose.hpp"
 #include "binpick/service/service.hpp"
+#include "binpick/vision/stereo_surface.hpp"
 
 namespace binpick::pose_estimator {
 
 struct NodeSettings {
   pose::FineSearchOptions search;
+  std::optional<vision::SurfaceOptions> surface = vision::SurfaceOptions{};  // unset: none
   std::size_t remembered_replies = 16;
 };
 
-// What the node measures with: the calibrated rig and one fine search per registered part.
+// What the node measures with: the calibrated rig, one fine search per registered part, and
+// the rig's rectification for the surface a fine frame shows (unset: no surface measured).
 struct CellModels {
   geometry::StereoRig rig;
   std::map<std::string, pose::PartPoseEstimator> parts;
+  std::optional<vision::SurfaceMeasurer> surface;
 };
 
 // Reads the cell folder: calibration/stereo.yaml, calibration/hand_eye.yaml and every
 // parts/<part>/registration.yaml with its models, the part files from the config folder.
 // Throws config::ConfigError naming the file and the problem (also for no registered part).
-CellModels load_cell_models(const cell::CellData& data, const pose::FineSearchOptions& search);
+CellModels load_cell_models(const cell::CellData& data, const NodeSettings& settings);
 
 // The reply to one frame (no bus): REJECTED for frames that cannot be measured (no images,
 // wrong encoding or size, an unregistered part), FAILED when the fine search fails.

@@ -18,7 +18,9 @@ const char* const settings_usage =
     - {axis: x, deg: -15}
     - {axis: y, deg: 15}
     - {axis: y, deg: -15}
-  max_candidates: 10      candidates tried per overview, best score first
+  max_candidates: 10      candidates tried per overview, in priority order
+  priority: height        height: the highest in the pile first (nothing above it to meet);
+                          score: the best match first
   rescan: after_pick      after_pick: a new overview after every pick (a pick disturbs the
                           pile); when_spent: only when the candidates are used up
   max_picks: 0            end the run after this many placed parts (0: no limit)
@@ -26,9 +28,9 @@ const char* const settings_usage =
   max_fruitless_overviews: 3  overviews in a row without a pick before "none pickable"
   tilted_overviews: 2     an overview without candidates is repeated from up to this many of
                           the tilts (about the bin floor's centre) before "bin empty"
-  tilted_when_none_pickable: false  also before "none pickable" (pile untouched); reaches
-                          deeper, beside parts the detector missed: the planner cannot avoid
-                          those
+  tilted_when_none_pickable: true  also before "none pickable" (pile untouched); reaches
+                          deeper, beside parts the detector missed (the planner keeps out of
+                          the surface the fine view measured)
   save_failures: true     frames and results of failed attempts under <data>/failures/
   speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
                           (0: the planner's own)
@@ -45,7 +47,7 @@ Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"deadlines_s", "tries", "tilts", "max_candidates", "rescan", "max_picks",
+      {"deadlines_s", "tries", "tilts", "max_candidates", "priority", "rescan", "max_picks",
        "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
        "tilted_when_none_pickable", "save_failures", "speeds", "autostart"});
   if (const auto v = top.optional("deadlines_s")) {
@@ -69,6 +71,9 @@ Settings load_settings(const std::string& path) {
   }
   s.max_candidates =
       static_cast<int>(top.get("max_candidates", std::int64_t{s.max_candidates}, 1, 1000));
+  if (const auto v = top.optional("priority")) {
+    s.priority = v->as_choice({"height", "score"}) == 0 ? Priority::height : Priority::score;
+  }
   if (const auto v = top.optional("rescan")) {
     s.rescan =
         v->as_choice({"after_pick", "when_spent"}) == 0 ? Rescan::after_pick : Rescan::when_spent;

@@ -19,6 +19,10 @@ struct Tilt {
 // bin is looked at again after every pick; `when_spent` trusts the list until it is used up.
 enum class Rescan { after_pick, when_spent };
 
+// The order candidates are tried in. A part high in the pile has nothing above it for the
+// gripper to meet, and lifting it disturbs nothing beneath; `score` trusts the detector alone.
+enum class Priority { height, score };
+
 struct Settings {
   // Deadlines [s] of one try of each request kind: a robot move (RobotCommand to its result),
   // the overview (CaptureRequest to Candidates), the pose (fine CaptureRequest to
@@ -34,7 +38,8 @@ struct Settings {
                              {'x', -0.2617993877991494},
                              {'y', 0.2617993877991494},
                              {'y', -0.2617993877991494}};
-  int max_candidates = 10;  // tried per overview, best score first
+  int max_candidates = 10;  // tried per overview, in `priority` order
+  Priority priority = Priority::height;
   Rescan rescan = Rescan::after_pick;
   int max_picks = 0;  // the run ends after this many placed parts; 0: until the bin is empty
   // Overviews in a row that failed (no Candidates after every try, or a detector failure)
@@ -49,9 +54,9 @@ struct Settings {
   // Counted from the last placed part.
   int tilted_overviews = 2;
   // Also when an overview's candidates all failed with the pile untouched, before "none
-  // pickable". Off by default: it reaches deeper into the pile, beside parts the detector did
-  // not see, which the grasp planner cannot avoid (4 collision stops in 5 bins of 20 hubs).
-  bool tilted_when_none_pickable = false;
+  // pickable": it reaches deeper into the pile, beside parts the detector did not see, which
+  // the planner avoids by the measured surface of the fine view (PoseEstimate.surface).
+  bool tilted_when_none_pickable = true;
   bool save_failures = true;  // frames and results of failed attempts under failures/
   double travel_speed = 0.5;  // [m/s] moves to the overview and fine-search views
   double pick_speed = 0;      // [m/s] cap of the plan's waypoints; 0: the planner's speeds

@@ -578,6 +578,15 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   candidates_ = c.items;
   std::stable_sort(candidates_.begin(), candidates_.end(),
                    [](const auto& a, const auto& b) { return a.score > b.score; });
+  if (settings_.priority == Priority::height) {
+    // Height: towards the overview camera, which looks down into the bin.
+    const Eigen::Vector3d up = -geometry_.overview_camera.linear().col(2);
+    const auto height = [&](const msg::Candidate& k) {
+      return up.dot(Eigen::Vector3d(k.position.x, k.position.y, k.position.z));
+    };
+    std::stable_sort(candidates_.begin(), candidates_.end(),
+                     [&](const auto& a, const auto& b) { return height(a) > height(b); });
+  }
   if (candidates_.size() > static_cast<std::size_t>(settings_.max_candidates)) {
     candidates_.resize(static_cast<std::size_t>(settings_.max_candidates));
   }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <unordered_map>
 
 namespace binpick::collision {
 
@@ -73,6 +74,8 @@ std::string Contact::text(const std::string& proxy) const {
       return proxy + " touches the bin floor";
     case Kind::wall:
       return proxy + " touches bin wall " + std::to_string(index);
+    case Kind::surface:
+      return proxy + " touches the measured surface";
     case Kind::part:
       break;
   }
@@ -116,7 +119,41 @@ struct Obstacles::Entries {
   };
   std::vector<Run> runs;
   std::vector<std::shared_ptr<const PartShape>> shapes;  // keeps the parts' boxes alive
+  // The surface's points, bucketed by a square grid in the base frame's xy.
+  std::unordered_map<std::int64_t, std::vector<Eigen::Vector3d>> surface;
+  Bounds surface_bounds{Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+                        Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity())};
 };
+
+namespace {
+
+constexpr double surface_cell = 0.01;  // m, of the surface's grid
+
+std::int64_t surface_key(std::int64_t i, std::int64_t j) { return (i << 32) ^ (j & 0xffffffff); }
+
+std::int64_t surface_index(double v) {
+  return static_cast<std::int64_t>(std::floor(v / surface_cell));
+}
+
+// Calls visit(point) for the surface points inside `b`'s bounds, until it returns true.
+template <typename Visit>
+bool any_surface_point(const std::unordered_map<std::int64_t, std::vector<Eigen::Vector3d>>& grid,
+                       const Bounds& b, Visit&& visit) {
+  for (std::int64_t i = surface_index(b.min.x()); i <= surface_index(b.max.x()); ++i) {
+    for (std::int64_t j = surface_index(b.min.y()); j <= surface_index(b.max.y()); ++j) {
+      const auto it = grid.find(surface_key(i, j));
+      if (it == grid.end()) continue;
+      for (const Eigen::Vector3d& p : it->second) {
+        if ((p.array() >= b.min.array()).all() && (p.array() <= b.max.array()).all() && visit(p)) {
+          return true;
+        }
+      }
+    }
+  }
+  return false;
+}
+
+}  // namespace
 
 Obstacles::Obstacles(const sim::Bin& bin) : entries_(std::make_unique<Entries>()) {
   const std::vector<sim::Box> boxes = sim::bin_boxes(bin);
@@ -171,6 +208,22 @@ void Obstacles::set_parts(const std::vector<PlacedPart>& parts) {
   }
 }
 
+void Obstacles::set_surface(const std::vector<Eigen::Vector3d>& points) {
+  auto& e = *entries_;
+  e.surface.clear();
+  e.surface_bounds = {Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()),
+                      Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity())};
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d& p = points[i];
+    if (!p.allFinite()) {
+      throw std::invalid_argument("surface point " + std::to_string(i) + " is not finite");
+    }
+    e.surface[surface_key(surface_index(p.x()), surface_index(p.y()))].push_back(p);
+    e.surface_bounds.min = e.surface_bounds.min.cwiseMin(p);
+    e.surface_bounds.max = e.surface_bounds.max.cwiseMax(p);
+  }
+}
+
 std::optional<Contact> Obstacles::contact(const sim::Box& b, const Query& q) const {
   const Eigen::Vector3d half = b.half_extents.array() + q.margin;
   const fcl::Boxd shape(2 * half.x(), 2 * half.y(), 2 * half.z());
@@ -194,6 +247,13 @@ std::optional<Contact> Obstacles::contact(const sim::Box& b, const Query& q) con
         if (touches(entries_->parts[i])) return entries_->parts[i].contact;
       }
     }
+  }
+  if (q.surface && overlap(box_bounds, entries_->surface_bounds)) {
+    const Eigen::Isometry3d to_box = b.pose.inverse();
+    const bool inside = any_surface_point(entries_->surface, box_bounds, [&](const auto& p) {
+      return ((to_box * p).cwiseAbs().array() <= half.array()).all();
+    });
+    if (inside) return Contact{Contact::Kind::surface, 0};
   }
   return std::nullopt;
 }
@@ -227,6 +287,15 @@ double Obstacles::distance(const sim::Box& b, const Query& q, double cap) const 
       if ((q.except && run.id == *q.except) || gap(box_bounds, run.bounds) >= best) continue;
       for (std::size_t i = run.begin; i < run.end; ++i) visit(entries_->parts[i]);
     }
+  }
+  if (q.surface && best > 0) {
+    const Eigen::Isometry3d to_box = b.pose.inverse();
+    const Bounds reach{box_bounds.min.array() - best, box_bounds.max.array() + best};
+    any_surface_point(entries_->surface, reach, [&](const auto& p) {
+      const Eigen::Vector3d outside = (to_box * p).cwiseAbs() - b.half_extents;
+      best = std::min(best, outside.cwiseMax(0.0).norm());
+      return best <= 0;
+    });
   }
   return best;
 }

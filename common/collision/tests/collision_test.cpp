@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 
 namespace binpick::collision {
@@ -106,6 +107,43 @@ TEST(Collision, DistanceIsTheGapToTheNearestObstacle) {
   EXPECT_NEAR(obstacles.distance(b, bin_only, 0.1), 0.032, 1e-6);
   b.pose.translation().z() = 0.005;  // into the part
   EXPECT_EQ(obstacles.distance(b, parts_only, 0.1), 0.0);
+}
+
+// The measured surface: a box must contain none of its points (grown by the query's margin);
+// the distance reaches the nearest point; a point that is not finite is refused.
+TEST(Collision, MeasuredSurfacePointsAreObstaclesToo) {
+  Obstacles obstacles(reference_bin());
+  // A patch of points 50 mm above the floor's top, 10 mm apart.
+  std::vector<Eigen::Vector3d> patch;
+  for (int i = -2; i <= 2; ++i) {
+    for (int j = -2; j <= 2; ++j) patch.emplace_back(0.6 + 0.01 * i, 0.01 * j, 0.05);
+  }
+  obstacles.set_surface(patch);
+  Obstacles::Query surface_only;
+  surface_only.bin = false;
+  surface_only.parts = false;
+  sim::Box b = cube({0.6, 0.0, 0.07}, 0.02);  // its bottom 10 mm above the patch
+  EXPECT_FALSE(obstacles.contact(b, surface_only));
+  EXPECT_NEAR(obstacles.distance(b, surface_only, 0.1), 0.01, 1e-9);
+  Obstacles::Query grown = surface_only;
+  grown.margin = 0.011;
+  auto c = obstacles.contact(b, grown);
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->text("gripper"), "gripper touches the measured surface");
+  grown.surface = false;
+  EXPECT_FALSE(obstacles.contact(b, grown));
+  // Turned 45 degrees and lowered onto the patch: a corner point is inside.
+  b.pose.linear() = Eigen::AngleAxisd(0.785398, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  b.pose.translation().z() = 0.055;
+  EXPECT_TRUE(obstacles.contact(b, surface_only));
+  EXPECT_EQ(obstacles.distance(b, surface_only, 0.1), 0.0);
+  // Beside the patch (its nearest point 15 mm from the box's face): nothing.
+  b = cube({0.6 + 0.045, 0.0, 0.05}, 0.02);
+  EXPECT_FALSE(obstacles.contact(b, surface_only));
+  EXPECT_NEAR(obstacles.distance(b, surface_only, 0.1), 0.015, 1e-9);
+  obstacles.set_surface({});
+  EXPECT_FALSE(obstacles.contact(cube({0.6, 0.0, 0.05}, 0.02), surface_only));
+  EXPECT_THROW(obstacles.set_surface({{0.6, 0.0, std::nan("")}}), std::invalid_argument);
 }
 
 }  // namespace

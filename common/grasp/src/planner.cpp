@@ -69,9 +69,31 @@ int stage(Refusal r) {
       return 3;
     case Refusal::collision_bin:
     case Refusal::collision_part:
+    case Refusal::collision_surface:
       return 4;
   }
   return 0;
+}
+
+// The measured points that are not the part to grasp's: outside its boxes grown by `margin`.
+std::vector<Eigen::Vector3d> surface_of_others(const std::vector<Eigen::Vector3d>& surface,
+                                               const collision::PartShape& target,
+                                               const Eigen::Isometry3d& target_pose,
+                                               double margin) {
+  std::vector<Eigen::Isometry3d> to_boxes;
+  for (const sim::Box& b : target.boxes()) to_boxes.push_back((target_pose * b.pose).inverse());
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(surface.size());
+  for (const Eigen::Vector3d& p : surface) {
+    bool own = false;
+    for (std::size_t i = 0; i < to_boxes.size() && !own; ++i) {
+      own =
+          ((to_boxes[i] * p).cwiseAbs().array() <= target.boxes()[i].half_extents.array() + margin)
+              .all();
+    }
+    if (!own) out.push_back(p);
+  }
+  return out;
 }
 
 // One grasp in one symmetry rotation and one approach, before and after its checks.
@@ -122,6 +144,8 @@ const char* to_string(Refusal refusal) {
       return "collision_bin";
     case Refusal::collision_part:
       return "collision_part";
+    case Refusal::collision_surface:
+      return "collision_surface";
   }
   return "unknown";
 }
@@ -151,6 +175,7 @@ Planner::Planner(const sim::Bin& bin, std::vector<std::shared_ptr<const sim::Par
   positive(config.approach_speed, "approach_speed");
   positive(config.lift_speed, "lift_speed");
   positive(config.transit_speed, "transit_speed");
+  positive(config.surface_target_margin, "surface_target_margin");
   positive(config.limits.max_reach, "limits.max_reach");
   positive(config.gripper.max_opening, "gripper.max_opening");
   if (config.max_tilt > pi / 2) {
@@ -226,6 +251,8 @@ Plan Planner::plan(const Request& request) const {
   const collision::GripperModel& gripper = c.gripper;
   collision::Obstacles obstacles(bin_);
   obstacles.set_parts(placed);
+  obstacles.set_surface(
+      surface_of_others(request.surface, *model.shape, part_pose, config_.surface_target_margin));
 
   const std::vector<collision::Proxy> monitor = collision::monitor_proxies(gripper);
   // Farthest proxy point from the flange origin: bounds how far any point moves for a turn.
@@ -481,6 +508,8 @@ Plan Planner::plan(const Request& request) const {
       const collision::Contact& contact = hit->first;
       if (contact.kind == collision::Contact::Kind::part) {
         fail(Refusal::collision_part, hit->second);
+      } else if (contact.kind == collision::Contact::Kind::surface) {
+        fail(Refusal::collision_surface, hit->second);
       } else if (contact.kind == collision::Contact::Kind::wall && cand.border) {
         fail(Refusal::on_edge, hit->second);
       } else {

@@ -368,6 +368,39 @@ TEST_F(PlannerTest, HubCoveredByANeighbourIsRefusedForThePart) {
   EXPECT_NE(plan.reason.find("touches part 7"), std::string::npos) << plan.reason;
 }
 
+// A neighbour no candidate named, seen only as measured surface: the same hub as above, as
+// points on its flange's top; the part's own surface points are its, not obstacles.
+TEST_F(PlannerTest, MeasuredSurfaceOverThePartIsRefusedButItsOwnIsNot) {
+  Request r;
+  r.part = "wheel_hub";
+  r.pose = in_bin(at(0, 0, 0));
+  const Eigen::Isometry3d part = geometry::from_msg(r.pose);
+  // The part's own flange top (12 mm) and hub top (47 mm), every 4 mm.
+  for (double x = -0.06; x <= 0.06; x += 0.004) {
+    for (double y = -0.06; y <= 0.06; y += 0.004) {
+      const double rho = std::hypot(x, y);
+      if (rho < 0.0275 || rho > 0.065) continue;
+      r.surface.push_back(part * Eigen::Vector3d(x, y, rho < 0.035 ? 0.047 : 0.012));
+    }
+  }
+  const Plan own = planner().plan(r);
+  ASSERT_TRUE(own.ok()) << own.reason;
+  // A flange lying on the hub top, 12 mm thick: its top face, measured.
+  for (double x = -0.06; x <= 0.06; x += 0.004) {
+    for (double y = -0.05; y <= 0.07; y += 0.004) {
+      const double rho = std::hypot(x, y - 0.01);
+      if (rho > 0.0275 && rho < 0.065) r.surface.push_back(part * Eigen::Vector3d(x, y, 0.059));
+    }
+  }
+  const Plan covered = planner().plan(r);
+  ASSERT_FALSE(covered.ok());
+  EXPECT_EQ(covered.refusal, Refusal::collision_surface) << covered.reason;
+  EXPECT_NE(covered.reason.find("touches the measured surface"), std::string::npos)
+      << covered.reason;
+  r.surface.push_back({0, 0, std::nan("")});
+  EXPECT_THROW(planner().plan(r), std::invalid_argument);
+}
+
 TEST_F(PlannerTest, BeyondTheArmsReachIsRefused) {
   PlannerConfig config;
   config.limits.max_reach = 0.6;  // the grasp's flange is ~0.69 m from the base

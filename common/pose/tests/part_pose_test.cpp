@@ -13,6 +13,7 @@
 #include <iostream>
 #include <numbers>
 
+#include "binpick/vision/stereo_surface.hpp"
 #include "rendered_cell.hpp"
 
 namespace binpick::pose {
@@ -189,6 +190,44 @@ TEST_F(PartPoseTest, PartNearTheViewsBorderIsMeasuredFromTheLeftImage) {
         << aside;
     EXPECT_LT(rotation_error_deg(reference_truth_, result.object.in_base, 5), 0.3) << aside;
   }
+}
+
+// The fine frame's surface (what the planner keeps the gripper out of) against the renderer's
+// exact depth: a hub on the floor and one lying 80 mm higher across the view's edge, as a
+// neighbour the overview missed would. A point well nearer than the depth is a false obstacle
+// (a refused grasp); one farther, a gap. Block matching blurs depth edges over a few pixels,
+// and the textureless floor is often out of range, so the bounds are on what matters.
+TEST_F(PartPoseTest, SurfaceOfTheFineFrameLiesOnTheRenderedDepth) {
+  const Eigen::Isometry3d below = on_floor(*cell_, 0.0, 0.0, 10);
+  const Eigen::Isometry3d above = cell_->cell().bin.pose * Eigen::Translation3d(0.0, 0.075, 0.08);
+  const std::vector<Placed> parts = {{&cell_->hub(), below}, {&cell_->hub(), above}};
+  const auto flange = cell_->flange_above(below.translation());
+  const auto view = cell_->render(flange, parts, 7);
+  const cv::Mat depth = cell_->true_left_depth(flange, parts);
+  const auto& rig = cell_->calibrated();
+  const vision::SurfaceMeasurer measurer(rig);
+  const auto points = measurer.measure(view.left, view.right);
+  int on_depth = 0, false_obstacle = 0, on_raised_hub = 0;
+  for (const Eigen::Vector3f& p : points) {
+    const Eigen::Vector2d px = geometry::project(rig.left, p.cast<double>());
+    const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+    ASSERT_TRUE(u >= 0 && v >= 0 && u < depth.cols && v < depth.rows) << px.transpose();
+    const float truth = depth.at<float>(v, u);
+    const float error = p.z() - truth;
+    on_depth += std::abs(error) < 0.01f;
+    false_obstacle += error < -0.01f;
+    // The raised hub is 80 mm nearer than the lower one (0.5 m): nearer than 0.44 m.
+    on_raised_hub += std::abs(error) < 0.01f && truth > 0 && truth < 0.44f;
+  }
+  const double false_share =
+      static_cast<double>(false_obstacle) / static_cast<double>(points.size());
+  std::cout << points.size() << " surface points: " << on_depth << " within 10 mm of the depth ("
+            << on_raised_hub << " on the raised hub), " << false_obstacle
+            << " more than 10 mm nearer\n";
+  EXPECT_GT(on_depth, 120);
+  EXPECT_GT(on_raised_hub, 50);
+  EXPECT_LT(false_share, 0.08);
+  EXPECT_THROW(measurer.measure(view.left, cv::Mat()), std::invalid_argument);
 }
 
 // A hub lying on its top face, as about half of a pile does.

@@ -59,11 +59,8 @@ class Cell {
 
   StereoView render(const Eigen::Isometry3d& flange, const std::vector<Placed>& parts,
                     std::uint64_t seed) {
-    auto meshes = scene_.bin();
-    std::uint16_t id = 1;
-    for (const auto& p : parts)
-      meshes.push_back({&p.model->mesh, p.pose, id++, p.model->part.look.albedo});
-    auto pair = scene_.render_stereo(renderer_, true_rig_, flange, meshes, hub_.part.look, seed);
+    auto pair =
+        scene_.render_stereo(renderer_, true_rig_, flange, meshes(parts), hub_.part.look, seed);
     StereoView view;
     view.flange_in_base = flange;
     view.left = std::move(pair.left);
@@ -71,7 +68,23 @@ class Cell {
     return view;
   }
 
+  // The true left camera's exact depth (m, camera z; 0 where nothing is hit): for scoring.
+  cv::Mat true_left_depth(const Eigen::Isometry3d& flange, const std::vector<Placed>& parts) {
+    return renderer_
+        .render(true_rig_.left, flange * true_rig_.left_in_flange, meshes(parts), {},
+                scene_.options(hub_.part.look, 0.5))
+        .depth_m;
+  }
+
  private:
+  std::vector<render::MeshInstance> meshes(const std::vector<Placed>& parts) const {
+    auto out = scene_.bin();
+    std::uint16_t id = 1;
+    for (const auto& p : parts)
+      out.push_back({&p.model->mesh, p.pose, id++, p.model->part.look.albedo});
+    return out;
+  }
+
   cell::CellConfig cell_;
   sim::PartModel hub_;
   geometry::StereoRig true_rig_;

@@ -19,6 +19,7 @@ namespace binpick::sequencer::testing {
 struct FakePart {
   std::uint32_t id = 0;
   double score = 0.9;
+  double height = 0.05;    // m above the base (the overview looks down -z): its candidate's z
   int pose_from_view = 1;  // the first view (1: straight down) whose pose succeeds; 0: none
   std::string refusal;     // the planner's reason when it refuses the part ("" plans)
   bool slips = false;      // the gripper closes on nothing
@@ -110,7 +111,7 @@ class FakeCell {
         k.id = it->id;
         k.part = "wheel_hub";
         k.score = it->score;
-        k.position = {0.1 * it->id, 0.05, 0.05};
+        k.position = {0.1 * it->id, 0.05, it->height};
         out.items.push_back(k);
       }
       r.candidates.push_back(out);

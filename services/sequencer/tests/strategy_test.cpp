@@ -184,6 +184,23 @@ TEST(Segments, ViasGoWithThePhaseTheyLeadTo) {
   EXPECT_EQ(reason_name("flipped"), "flipped");
 }
 
+// The highest part first (nothing above it for the gripper to meet), whatever its score;
+// priority: score takes the best match first.
+TEST(Strategy, HighestCandidateFirstUnlessPriorityIsScore) {
+  for (const Priority priority : {Priority::height, Priority::score}) {
+    FakeCell cell(
+        {{.id = 1, .score = 0.95, .height = 0.02}, {.id = 2, .score = 0.6, .height = 0.09}});
+    Settings s;
+    s.priority = priority;
+    Harness h(s);
+    h.start(cell);
+    h.run(cell);
+    EXPECT_EQ(h.strategy.end_reason(), "bin empty (2 picked)");
+    EXPECT_EQ(cell.placed, priority == Priority::height ? (std::vector<std::uint32_t>{2, 1})
+                                                        : (std::vector<std::uint32_t>{1, 2}));
+  }
+}
+
 TEST(Strategy, EmptiesATwoPartBinAndSaysBinEmpty) {
   FakeCell cell({{.id = 1, .score = 0.8}, {.id = 2, .score = 0.95}});
   Harness h;
@@ -330,16 +347,17 @@ TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
   h.run(cell);
   EXPECT_EQ(h.strategy.mode(), Mode::finished);
   EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: flipped 1, on_edge 2");
-  // Nothing was touched: one overview, no grasp.
+  // Nothing was touched: the overview and its two tilted re-looks (tilted_when_none_pickable)
+  // see the same three, refused each time; no grasp.
   EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
                           [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
-            1);
-  ASSERT_EQ(h.records.size(), 3u);
+            3);
+  ASSERT_EQ(h.records.size(), 9u);
   for (const auto& r : h.records) EXPECT_EQ(r.status, msg::Status::rejected);
   EXPECT_EQ(h.records[0].reason, "on_edge: near wall 2, neither approach clears it");
   EXPECT_EQ(cell.captures.front().purpose, msg::CapturePurpose::overview);
   for (const auto& c : h.sent_commands) EXPECT_FALSE(has_kind(c, msg::WaypointKind::grasp));
-  EXPECT_EQ(h.failures.size(), 3u);
+  EXPECT_EQ(h.failures.size(), 9u);
   ASSERT_TRUE(h.failures[0].plan.has_value());
 }
 
@@ -743,7 +761,8 @@ max_picks: 7
 max_failed_overviews: 2
 max_fruitless_overviews: 1
 tilted_overviews: 1
-tilted_when_none_pickable: true
+tilted_when_none_pickable: false
+priority: score
 save_failures: false
 speeds: {travel: 0.3, pick: 0.1}
 autostart: false
@@ -757,7 +776,8 @@ autostart: false
   EXPECT_EQ(s.rescan, Rescan::when_spent);
   EXPECT_EQ(s.max_picks, 7);
   EXPECT_EQ(s.tilted_overviews, 1);
-  EXPECT_TRUE(s.tilted_when_none_pickable);
+  EXPECT_FALSE(s.tilted_when_none_pickable);
+  EXPECT_EQ(s.priority, Priority::score);
   EXPECT_FALSE(s.save_failures);
   EXPECT_EQ(s.pick_speed, 0.1);
   EXPECT_FALSE(s.autostart);

@@ -50,10 +50,11 @@ std::vector<Proxy> jaw_proxies(const GripperModel& gripper, double opening);
 
 // What a proxy touches.
 struct Contact {
-  enum class Kind { floor, wall, part };
+  enum class Kind { floor, wall, part, surface };
   Kind kind = Kind::floor;
   int index = 0;  // wall 1..4 in sim::bin_boxes order, or the part's id
-  // "gripper touches the bin floor", "jaw touches bin wall 2", "forearm touches part 7".
+  // "gripper touches the bin floor", "jaw touches bin wall 2", "forearm touches part 7",
+  // "gripper touches the measured surface".
   std::string text(const std::string& proxy) const;
 };
 
@@ -91,6 +92,9 @@ class Obstacles {
 
   // Replaces the parts; std::invalid_argument for a part without a shape.
   void set_parts(const std::vector<PlacedPart>& parts);
+  // Replaces the measured surface: points (base frame) a box must not contain, for what no
+  // part model explains. std::invalid_argument for a point that is not finite.
+  void set_surface(const std::vector<Eigen::Vector3d>& points);
 
   struct Query {
     double margin = 0;          // the box is grown by this on every side
@@ -98,9 +102,10 @@ class Obstacles {
     bool bin = true;            // floor and walls
     bool floor = true;          // the floor, when `bin`
     bool parts = true;
+    bool surface = true;  // the measured surface's points
   };
   // The first obstacle `box` (in the base frame) touches, in a fixed order: the floor, walls
-  // 1-4, then the parts in the order given; nullopt when it touches none.
+  // 1-4, the parts in the order given, then the surface; nullopt when it touches none.
   std::optional<Contact> contact(const sim::Box& box, const Query& query) const;
   // The distance from `box` to the nearest obstacle the query admits (0 when touching), or
   // `cap` when nothing is nearer than that. The margin is ignored.

@@ -3,8 +3,9 @@
 // part near a wall is approached vertically at the same grasp point); pre-grasp, grasp, lift,
 // via and place waypoints of the flange; FCL checks of the gripper, forearm and jaw proxies
 // (common/collision, the ones binpick-sim's monitor checks, grown by a clearance) along every
-// segment against the bin's floor and walls and the other known parts; the best collision-free
-// grasp, or a refusal with its reason. No I/O: binpick-grasp-planner's node calls it.
+// segment against the bin's floor and walls, the other known parts and the measured surface; the
+// best collision-free grasp, or a refusal with its reason. No I/O: binpick-grasp-planner's node
+// calls it.
 //
 // Frames: every pose is in the robot base frame; the tool frame is the flange times the
 // gripper's tool offset (TCP, tool z = approach direction, jaws along tool y).
@@ -27,13 +28,14 @@ namespace binpick::grasp {
 // Why no plan: the names are what GraspPlan.reason starts with and what the sequencer counts.
 enum class Refusal {
   none,
-  no_grasp,        // no taught grasp the gripper can do (opening beyond the gripper's)
-  flipped,         // upside down: every approach would come from below
-  too_steep,       // the approach is tilted beyond max_tilt
-  on_edge,         // bin-border rule: near a wall, and neither approach clears the wall
-  out_of_reach,    // a waypoint's flange is outside the robot's workspace or reach
-  collision_bin,   // a proxy touches the bin floor (or a wall away from the border region)
-  collision_part,  // a proxy touches another part
+  no_grasp,           // no taught grasp the gripper can do (opening beyond the gripper's)
+  flipped,            // upside down: every approach would come from below
+  too_steep,          // the approach is tilted beyond max_tilt
+  on_edge,            // bin-border rule: near a wall, and neither approach clears the wall
+  out_of_reach,       // a waypoint's flange is outside the robot's workspace or reach
+  collision_bin,      // a proxy touches the bin floor (or a wall away from the border region)
+  collision_part,     // a proxy touches another part
+  collision_surface,  // a proxy touches the measured surface (what no known part explains)
 };
 const char* to_string(Refusal refusal);
 
@@ -69,9 +71,12 @@ struct PlannerConfig {
   // Where the part is released: the tool pose. Unset: beside the bin's -y wall, 0.25 m out
   // from its inner face, 0.10 m above its top, tool z down, tool x along the bin's x.
   std::optional<Eigen::Isometry3d> place;
-  double approach_speed = 0.05;  // m/s, pre-grasp -> grasp
-  double lift_speed = 0.10;      // m/s, grasp -> lift
-  double transit_speed = 0.50;   // m/s, to the pre-grasp, lift -> via -> place
+  // Measured surface points this near the part to grasp (its boxes grown by this) are its
+  // own: the pose is known to a fraction of a millimetre, the surface to a few.
+  double surface_target_margin = 0.006;  // m
+  double approach_speed = 0.05;          // m/s, pre-grasp -> grasp
+  double lift_speed = 0.10;              // m/s, grasp -> lift
+  double transit_speed = 0.50;           // m/s, to the pre-grasp, lift -> via -> place
 };
 
 // 1 sigma of the part pose's error, if the estimator knows it.
@@ -92,6 +97,9 @@ struct Request {
   msg::Pose pose;    // the part's estimated pose (PoseEstimate.pose)
   PoseUncertainty uncertainty;
   std::vector<KnownPart> others;  // the other parts whose poses are known
+  // Points of the surface the fine stereo pair measured (PoseEstimate.surface), the part's own
+  // among them: obstacles wherever they are not the part to grasp's.
+  std::vector<Eigen::Vector3d> surface;
   // The flange where the robot is (the fine-search pose): the move to the pre-grasp is
   // checked too, and the wrist turn from it is a criterion.
   std::optional<msg::Pose> start;

@@ -23,7 +23,8 @@
   F(feature_id) F(left_px) F(right_px) F(position) F(fit_residual_px) F(reprojection_residual_px)
 #define BINPICK_FIELDS_PoseEstimate(F) \
   F(header)                            \
-  F(status) F(reason) F(part) F(candidate_id) F(pose) F(offset) F(features) F(distance_residual)
+  F(status)                            \
+  F(reason) F(part) F(candidate_id) F(pose) F(offset) F(features) F(distance_residual) F(surface)
 #define BINPICK_FIELDS_Waypoint(F) F(kind) F(flange_pose) F(gripper) F(gripper_opening) F(speed)
 #define BINPICK_FIELDS_GraspPlan(F) \
   F(header) F(status) F(reason) F(grasp_id) F(vertical_approach) F(waypoints)
@@ -41,20 +42,21 @@
 #define BINPICK_FIELDS_ServiceStatus(F) F(cell_id) F(instance) F(header) F(state) F(detail)
 #define BINPICK_FIELDS_CycleEvent(F) F(header) F(pick_id) F(event) F(detail)
 #define BINPICK_FIELDS_CellControl(F) F(header) F(command)
-#define BINPICK_FIELDS_PickRecord(F) \
-  F(cell_id)                         \
-  F(pick_id)                         \
-  F(header)                          \
-  F(part)                            \
-  F(status) F(reason) F(grasp_id) F(grasp) F(attempts) F(pick_pose) F(offset) F(started_ns)   \
-      F(finished_ns) F(candidate_id) F(candidate_score) F(detect_ms) F(pose_ms) F(grasp_ms)
+#define BINPICK_FIELDS_PickRecord(F)                                                             \
+  F(cell_id)                                                                                     \
+  F(pick_id)                                                                                     \
+  F(header)                                                                                      \
+  F(part)                                                                                        \
+  F(status)                                                                                      \
+  F(reason) F(grasp_id) F(grasp) F(attempts) F(pick_pose) F(offset) F(started_ns) F(finished_ns) \
+      F(candidate_id) F(candidate_score) F(detect_ms) F(pose_ms) F(grasp_ms)
 #define BINPICK_FIELDS_PartPose(F) F(id) F(part) F(pose)
-#define BINPICK_FIELDS_World(F)                                                     \
-  F(header)                                                                         \
-  F(step)                                                                           \
-  F(flange_pose)                                                                    \
-  F(gripper_closed) F(held_part) F(parts) F(target_inner_cols) F(target_inner_rows) \
-      F(target_square) F(target_pose)
+#define BINPICK_FIELDS_World(F) \
+  F(header)                     \
+  F(step)                       \
+  F(flange_pose)                \
+  F(gripper_closed)             \
+  F(held_part) F(parts) F(target_inner_cols) F(target_inner_rows) F(target_square) F(target_pose)
 
 // Nested (non-topic) structs: X(name) for the binpick module.
 #define BINPICK_NESTED_STRUCTS(X) \
@@ -65,12 +67,12 @@
   X(Point2) X(Header) X(CandidateHint) X(Image) X(Candidate) X(FeatureObservation) X(Waypoint)
 
 // Topic types of the binpick module: X(name).
-#define BINPICK_TOPIC_TYPES(X)                                                                   \
-  X(CaptureRequest)                                                                              \
-  X(StereoFrame)                                                                                 \
-  X(Candidates)                                                                                  \
-  X(PoseEstimate)                                                                                \
-  X(GraspPlan)                                                                                   \
-  X(RobotCommand)                                                                                \
-  X(RobotCommandResult) X(RobotState) X(Heartbeat) X(ServiceStatus) X(CycleEvent) X(CellControl) \
-      X(PickRecord)
+#define BINPICK_TOPIC_TYPES(X) \
+  X(CaptureRequest)            \
+  X(StereoFrame)               \
+  X(Candidates)                \
+  X(PoseEstimate)              \
+  X(GraspPlan)                 \
+  X(RobotCommand)              \
+  X(RobotCommandResult)        \
+  X(RobotState) X(Heartbeat) X(ServiceStatus) X(CycleEvent) X(CellControl) X(PickRecord)

@@ -128,6 +128,7 @@ struct PoseEstimate {
   Offset6D offset;
   std::vector<FeatureObservation> features;
   double distance_residual = 0;
+  std::vector<Vector3> surface;  // measured surface points, base frame [m]
   bool operator==(const PoseEstimate&) const = default;
 };
 
