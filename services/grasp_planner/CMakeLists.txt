@@ -16,7 +16,7 @@ target_compile_definitions(binpick-grasp-planner_objects PRIVATE BINPICK_VERSION
 
 if(BINPICK_TESTS)
   binpick_add_test(grasp_planner_node_test SOURCES tests/grasp_planner_node_test.cpp
-    LIBS binpick_grasp_planner binpick_test_support binpick_geometry LABELS unit DOMAINS 4)
+    LIBS binpick_grasp_planner binpick_test_support binpick_geometry LABELS unit DOMAINS 5)
   binpick_add_test(grasp_planner_process_test SOURCES tests/grasp_planner_process_test.cpp
     LIBS binpick_test_support binpick_cell binpick_geometry LABELS unit DOMAINS 2)
   foreach(vendor IN LISTS BINPICK_VENDORS)

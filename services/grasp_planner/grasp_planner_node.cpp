@@ -144,6 +144,7 @@ GraspPlannerNode::GraspPlannerNode(service::Runtime& runtime, std::vector<Regist
                  // A new overview: every candidate lies where it was seen.
                  if (!candidates_ || candidates_->header.request_id != c.header.request_id) {
                    planned_.clear();
+                   surface_.clear();
                  }
                  candidates_ = c;
                }}),
@@ -173,6 +174,27 @@ void GraspPlannerNode::on_estimate(const msg::PoseEstimate& estimate) {
   if (replies_.size() > settings_.remembered_plans) replies_.pop_front();
 }
 
+void GraspPlannerNode::add_surface(const msg::PoseEstimate& estimate) {
+  std::size_t bad = 0;
+  const std::lock_guard lock(mutex_);
+  for (const auto& p : estimate.surface) {
+    const Eigen::Vector3d v(p.x, p.y, p.z);
+    if (!v.allFinite()) {
+      ++bad;
+      continue;
+    }
+    surface_.push_back(v);
+  }
+  if (surface_.size() > settings_.max_surface_points) {
+    surface_.erase(surface_.begin(),
+                   surface_.end() - static_cast<std::ptrdiff_t>(settings_.max_surface_points));
+  }
+  if (bad > 0) {
+    BINPICK_LOG(warn, estimate.header.request_id)
+        << bad << " surface points not finite, left out (the estimator's bug)";
+  }
+}
+
 GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estimate) {
   const auto id = estimate.header.request_id;
   msg::GraspPlan reply;
@@ -180,6 +202,7 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
     plan.header = runtime_.header(id);
     return Reply{std::move(plan), remember};
   };
+  if (settings_.measured_surface) add_surface(estimate);
   if (estimate.status != msg::Status::ok) {
     reply.status = msg::Status::failed;
     reply.reason = "no pose: " + estimate.reason;
@@ -196,10 +219,6 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
   grasp::Request request;
   request.part = estimate.part;
   request.pose = estimate.pose;
-  if (settings_.measured_surface) {
-    request.surface.reserve(estimate.surface.size());
-    for (const auto& p : estimate.surface) request.surface.emplace_back(p.x, p.y, p.z);
-  }
   {
     const std::lock_guard lock(mutex_);
     // Busy, not refused: a planner just (re)started may not have heard the robot or the
@@ -213,6 +232,7 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
       return done(reply, false);
     }
     request.start = robot_->flange_pose;
+    request.surface = surface_;
     if (settings_.others_from_candidates && candidates_) {
       request.others =
           rough_neighbours(*candidates_, estimate.candidate_id, parts_, overview_camera_,

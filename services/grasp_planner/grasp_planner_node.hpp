@@ -31,10 +31,12 @@ struct NodeSettings {
   // The other candidates of the latest overview become obstacles at their rough positions.
   bool others_from_candidates = true;
   double rough_margin = 0.003;  // those rough neighbours grown by this [m]
-  // The surface the pose estimator measured (PoseEstimate.surface) is an obstacle where it is
-  // not the part to grasp: neighbours the overview missed, parts on edge.
+  // The surface the pose estimator measured (PoseEstimate.surface, of every fine view since
+  // the latest overview) is an obstacle where it is not the part to grasp: neighbours the
+  // overview missed, parts on edge.
   bool measured_surface = true;
-  std::size_t remembered_plans = 16;  // replies kept for repeated request ids
+  std::size_t max_surface_points = 50000;  // kept since the overview; the oldest go first
+  std::size_t remembered_plans = 16;       // replies kept for repeated request ids
 };
 
 // The part file's model with the grasps of the registration instead of the file's: a taught
@@ -85,6 +87,8 @@ class GraspPlannerNode : public service::Node {
     bool remember = true;  // for a repeated request id
   };
   void on_estimate(const msg::PoseEstimate& estimate);
+  // Keeps the estimate's finite surface points (under mutex_).
+  void add_surface(const msg::PoseEstimate& estimate);
   Reply answer(const msg::PoseEstimate& estimate);
 
   service::Runtime& runtime_;
@@ -101,6 +105,9 @@ class GraspPlannerNode : public service::Node {
   // Candidates of the latest overview that got a plan: picked since, or disturbed by the try,
   // so their overview positions no longer hold.
   std::set<std::uint32_t> planned_;
+  // The surface every fine view since the latest overview measured (the pile stands still until
+  // a pick, and each view sees only ~100 mm across): more of the neighbours than one view.
+  std::vector<Eigen::Vector3d> surface_;
   bus::Subscriber<msg::RobotState> robot_in_;
   bus::Subscriber<msg::Candidates> candidates_in_;
   bus::Subscriber<msg::PoseEstimate> estimates_in_;  // last: its thread uses everything above

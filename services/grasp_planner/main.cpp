@@ -52,6 +52,7 @@ settings file (every key optional; defaults shown):
   rough_margin_mm: 3               # those neighbours grown by this
   measured_surface: true           # PoseEstimate.surface is an obstacle (collision_surface)
   surface_target_margin_mm: 6      #   but for its points this near the part to grasp
+  surface_target_above_mm: 15      #   and this much more above its top (bright faces)
   clearance_mm: 3                  # every proxy grown by this against every obstacle
   approach_distance_mm: 100        # pre-grasp: back along the approach
   lift_clearance_mm: 50            # the held part's lowest point above the walls' top
@@ -82,9 +83,10 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
       {"parts", "others_from_candidates", "rough_margin_mm", "measured_surface",
-       "surface_target_margin_mm", "clearance_mm", "approach_distance_mm", "lift_clearance_mm",
-       "max_tilt_deg", "steep_tilt_deg", "max_vertical_tilt_deg", "border_width_mm", "place",
-       "speeds", "workspace", "max_reach_m", "gripper"});
+       "surface_target_margin_mm", "surface_target_above_mm", "clearance_mm",
+       "approach_distance_mm", "lift_clearance_mm", "max_tilt_deg", "steep_tilt_deg",
+       "max_vertical_tilt_deg", "border_width_mm", "place", "speeds", "workspace", "max_reach_m",
+       "gripper"});
   if (const auto v = top.optional("parts")) {
     for (const auto& item : v->as_list()) {
       const std::string name = item.as_string();
@@ -99,6 +101,8 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   auto& p = s.planner;
   p.surface_target_margin =
       top.get("surface_target_margin_mm", p.surface_target_margin / mm, 0.1, 100) * mm;
+  p.surface_target_above =
+      top.get("surface_target_above_mm", p.surface_target_above / mm, 0, 100) * mm;
   p.clearance = top.get("clearance_mm", p.clearance / mm, 0.1, 100) * mm;
   p.approach_distance = top.get("approach_distance_mm", p.approach_distance / mm, 1, 1000) * mm;
   p.lift_clearance = top.get("lift_clearance_mm", p.lift_clearance / mm, 1, 1000) * mm;

@@ -41,9 +41,10 @@ settings file (every key optional):
     cell_mm: 4               # one point per cell of this grid
   remembered_replies: 16     # replies kept for repeated request ids
 
-With a pose, the PoseEstimate also carries the surface both images show (semi-global block
-matching of the rectified pair): one point per cell in the base frame, the part's own among
-them. The grasp planner keeps the gripper out of it wherever no part model explains it.
+A measured frame's PoseEstimate (with a pose or FAILED) also carries the surface both images
+show (semi-global block matching of the rectified pair): one point per cell in the base frame,
+the part's own among them. The grasp planner keeps the gripper out of it wherever no part
+model explains it.
 )"};
 
 pose_estimator::NodeSettings load_settings(const std::string& path) {

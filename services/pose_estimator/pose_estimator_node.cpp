@@ -105,6 +105,12 @@ msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
   out.reason = result.reason;
   const auto& features = estimator.part().part.features;
   const Eigen::Isometry3d left_in_base = view.flange_in_base * models.rig.left_in_flange;
+  // With or without a pose: the planner keeps every view's surface until the next overview.
+  if (surface.valid()) {
+    for (const Eigen::Vector3f& p : surface.get()) {
+      out.surface.push_back(to_msg(left_in_base * p.cast<double>()));
+    }
+  }
   for (const auto& f : result.features) {
     if (!f.used) continue;
     msg::FeatureObservation o;
@@ -124,11 +130,6 @@ msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
     out.offset = {o.translation.x(), o.translation.y(), o.translation.z(),
                   o.rpy.x(),         o.rpy.y(),         o.rpy.z()};
     out.distance_residual = result.distance_residual;
-    if (surface.valid()) {
-      for (const Eigen::Vector3f& p : surface.get()) {
-        out.surface.push_back(to_msg(left_in_base * p.cast<double>()));
-      }
-    }
   }
   return out;
 }

@@ -1,5 +1,13 @@
 #include "collision.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <numbers>
+#include <sstream>
+
+#include "binpick/log/log.hpp"
+
 namespace binpick::sim {
 
 struct CollisionMonitor::Geometry {
@@ -31,7 +39,20 @@ std::optional<std::string> CollisionMonitor::contact() const {
   collision::Obstacles::Query query;
   query.except = world_.held();
   for (const auto& proxy : g.proxies) {
-    if (const auto c = g.obstacles.contact(collision::at(proxy, world_.flange()), query)) {
+    const sim::Box box = collision::at(proxy, world_.flange());
+    if (const auto c = g.obstacles.contact(box, query)) {
+      // Where it happened, for the diagnosis the one-line fault leaves out.
+      std::ostringstream where;
+      where << std::fixed << std::setprecision(1) << c->text(proxy.name) << ": " << proxy.name
+            << " box centre (" << 1e3 * box.pose.translation().transpose() << ") mm";
+      for (const WorldPart& p : world_.parts()) {
+        if (c->kind != collision::Contact::Kind::part || p.id != c->index) continue;
+        const double tilt =
+            std::acos(std::clamp(p.pose.linear()(2, 2), -1.0, 1.0)) * 180 / std::numbers::pi;
+        where << ", part " << p.id << " at (" << 1e3 * p.pose.translation().transpose()
+              << ") mm, its z " << tilt << " deg from the base z";
+      }
+      LOG_WARN << where.str();
       return c->text(proxy.name);
     }
   }

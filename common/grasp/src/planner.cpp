@@ -75,23 +75,34 @@ int stage(Refusal r) {
   return 0;
 }
 
-// The measured points that are not the part to grasp's: outside its boxes grown by `margin`.
+// The measured points that are not the part to grasp's: outside the box that bounds its
+// collision boxes (part frame), grown by `margin`. The bound, not the boxes: a block-matched
+// cell across the part's rim or bore mixes its depth with what lies below, and within the
+// part's own outline and height nothing else can lie.
 std::vector<Eigen::Vector3d> surface_of_others(const std::vector<Eigen::Vector3d>& surface,
-                                               const collision::PartShape& target,
-                                               const Eigen::Isometry3d& target_pose,
-                                               double margin) {
-  std::vector<Eigen::Isometry3d> to_boxes;
-  for (const sim::Box& b : target.boxes()) to_boxes.push_back((target_pose * b.pose).inverse());
+                                               const std::vector<Eigen::Vector3d>& corners,
+                                               const Eigen::Isometry3d& target_pose, double margin,
+                                               double above, const Eigen::Vector3d& up) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const Eigen::Vector3d& c : corners) {
+    lo = lo.cwiseMin(c);
+    hi = hi.cwiseMax(c);
+  }
+  lo.array() -= margin;
+  hi.array() += margin;
+  // The bound's top face (as the part lies, upright or not): where its highest corner is.
+  double top = -std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& c : corners) top = std::max(top, up.dot(target_pose * c));
+  const Eigen::Isometry3d to_part = target_pose.inverse();
+  const Eigen::Vector3d up_in_part = to_part.linear() * up;
   std::vector<Eigen::Vector3d> out;
   out.reserve(surface.size());
   for (const Eigen::Vector3d& p : surface) {
-    bool own = false;
-    for (std::size_t i = 0; i < to_boxes.size() && !own; ++i) {
-      own =
-          ((to_boxes[i] * p).cwiseAbs().array() <= target.boxes()[i].half_extents.array() + margin)
-              .all();
-    }
-    if (!own) out.push_back(p);
+    // Lowered onto the top by up to `above`, a point above the part falls inside its bound.
+    const double rise = std::clamp(up.dot(p) - top, 0.0, above);
+    const Eigen::Vector3d q = to_part * p - rise * up_in_part;
+    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) out.push_back(p);
   }
   return out;
 }
@@ -176,6 +187,9 @@ Planner::Planner(const sim::Bin& bin, std::vector<std::shared_ptr<const sim::Par
   positive(config.lift_speed, "lift_speed");
   positive(config.transit_speed, "transit_speed");
   positive(config.surface_target_margin, "surface_target_margin");
+  if (!(config.surface_target_above >= 0) || !std::isfinite(config.surface_target_above)) {
+    throw std::invalid_argument("grasp planner: surface_target_above must be finite and >= 0");
+  }
   positive(config.limits.max_reach, "limits.max_reach");
   positive(config.gripper.max_opening, "gripper.max_opening");
   if (config.max_tilt > pi / 2) {
@@ -251,8 +265,9 @@ Plan Planner::plan(const Request& request) const {
   const collision::GripperModel& gripper = c.gripper;
   collision::Obstacles obstacles(bin_);
   obstacles.set_parts(placed);
-  obstacles.set_surface(
-      surface_of_others(request.surface, *model.shape, part_pose, config_.surface_target_margin));
+  obstacles.set_surface(surface_of_others(request.surface, model.corners, part_pose,
+                                          config_.surface_target_margin,
+                                          config_.surface_target_above, bin_.pose.linear().col(2)));
 
   const std::vector<collision::Proxy> monitor = collision::monitor_proxies(gripper);
   // Farthest proxy point from the flange origin: bounds how far any point moves for a turn.

@@ -385,11 +385,12 @@ TEST_F(PlannerTest, MeasuredSurfaceOverThePartIsRefusedButItsOwnIsNot) {
   }
   const Plan own = planner().plan(r);
   ASSERT_TRUE(own.ok()) << own.reason;
-  // A flange lying on the hub top, 12 mm thick: its top face, measured.
+  // A neighbour's flange leaning over the part, 28 mm above its hub top: its face, measured.
+  // (Within surface_target_above of the top a point counts as the part's own.)
   for (double x = -0.06; x <= 0.06; x += 0.004) {
     for (double y = -0.05; y <= 0.07; y += 0.004) {
       const double rho = std::hypot(x, y - 0.01);
-      if (rho > 0.0275 && rho < 0.065) r.surface.push_back(part * Eigen::Vector3d(x, y, 0.059));
+      if (rho > 0.0275 && rho < 0.065) r.surface.push_back(part * Eigen::Vector3d(x, y, 0.075));
     }
   }
   const Plan covered = planner().plan(r);

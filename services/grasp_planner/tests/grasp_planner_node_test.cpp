@@ -532,6 +532,45 @@ TEST(GraspPlannerNode, ACandidateWithAPlanIsNoObstacleUntilTheNextOverview) {
   EXPECT_TRUE(next_overview.reason.starts_with("collision_part: ")) << next_overview.reason;
 }
 
+// A flange's face leaning 28 mm above the hub's top (47 mm), as a part the overview missed:
+// measured by a fine view whose pose failed, it still blocks the next estimate's grasps, until
+// the next overview.
+TEST(GraspPlannerNode, SurfaceOfEveryFineViewSinceTheOverviewIsAnObstacle) {
+  Cell cell;
+  cell.robot_at(fine_view);
+  msg::PoseEstimate failed_view = estimate(400, flat_hub, 1);
+  failed_view.status = msg::Status::failed;
+  failed_view.reason = "too few features";
+  for (double x = -0.065; x <= 0.065; x += 0.004) {
+    for (double y = -0.065; y <= 0.065; y += 0.004) {
+      const double rho = std::hypot(x, y);
+      if (rho > 0.0275 && rho < 0.065) failed_view.surface.push_back({0.65 + x, y, 0.075});
+    }
+  }
+  failed_view.surface.push_back({std::nan(""), 0, 0});  // a bad point is left out, not fatal
+  std::uint64_t id = 401;
+  msg::GraspPlan blocked;
+  for (auto deadline = Clock::now() + 10s;
+       blocked.reason.find("collision_surface") == std::string::npos && Clock::now() < deadline;) {
+    cell.overview({candidate(1, {0.65, 0, 0}, 0)});
+    std::this_thread::sleep_for(20ms);
+    failed_view.header.request_id = id++;
+    EXPECT_EQ(cell.plan(failed_view).status, msg::Status::failed);
+    blocked = cell.plan(estimate(id++, flat_hub, 1));  // Candidates may race the estimates
+  }
+  EXPECT_TRUE(blocked.reason.starts_with("collision_surface: ")) << blocked.reason;
+  EXPECT_NE(blocked.reason.find("touches the measured surface"), std::string::npos);
+  // A new overview: the pile may have changed, the old views' surface is gone.
+  msg::GraspPlan after;
+  for (auto deadline = Clock::now() + 10s;
+       after.status != msg::Status::ok && Clock::now() < deadline;) {
+    cell.overview({candidate(1, {0.65, 0, 0}, 0)}, 2);
+    std::this_thread::sleep_for(20ms);
+    after = cell.plan(estimate(id++, flat_hub, 1));
+  }
+  EXPECT_EQ(after.status, msg::Status::ok) << after.reason;
+}
+
 // Two planners on one bus, one without others_from_candidates: once the first refuses for
 // the candidate lying on the target, the second, which got the same Candidates, plans.
 TEST(GraspPlannerNode, WithoutOthersFromCandidatesTheCandidatesAreNoObstacles) {

@@ -71,12 +71,17 @@ struct PlannerConfig {
   // Where the part is released: the tool pose. Unset: beside the bin's -y wall, 0.25 m out
   // from its inner face, 0.10 m above its top, tool z down, tool x along the bin's x.
   std::optional<Eigen::Isometry3d> place;
-  // Measured surface points this near the part to grasp (its boxes grown by this) are its
-  // own: the pose is known to a fraction of a millimetre, the surface to a few.
+  // Measured surface points this near the part to grasp (the box bounding its collision boxes,
+  // grown by this) are its own: the pose is known to a fraction of a millimetre, the surface
+  // to a few.
   double surface_target_margin = 0.006;  // m
-  double approach_speed = 0.05;          // m/s, pre-grasp -> grasp
-  double lift_speed = 0.10;              // m/s, grasp -> lift
-  double transit_speed = 0.50;           // m/s, to the pre-grasp, lift -> via -> place
+  // ... and this far above its top: a bright flat face is matched from its borders, and its
+  // surface comes out up to ~10 mm high where the jaws enter. What lies this close on top of
+  // it is the highest candidate of its overview (taken first) and its rough neighbour.
+  double surface_target_above = 0.015;  // m
+  double approach_speed = 0.05;         // m/s, pre-grasp -> grasp
+  double lift_speed = 0.10;             // m/s, grasp -> lift
+  double transit_speed = 0.50;          // m/s, to the pre-grasp, lift -> via -> place
 };
 
 // 1 sigma of the part pose's error, if the estimator knows it.
