@@ -3,6 +3,7 @@
 #include <chrono>
 #include <future>
 #include <optional>
+#include <stdexcept>
 
 #include "binpick/cell/cell_data.hpp"
 #include "binpick/config/config.hpp"
@@ -106,9 +107,14 @@ msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
   const auto& features = estimator.part().part.features;
   const Eigen::Isometry3d left_in_base = view.flange_in_base * models.rig.left_in_flange;
   // With or without a pose: the planner keeps every view's surface until the next overview.
+  // Images the rig does not fit leave it empty; the reply stands.
   if (surface.valid()) {
-    for (const Eigen::Vector3f& p : surface.get()) {
-      out.surface.push_back(to_msg(left_in_base * p.cast<double>()));
+    try {
+      for (const Eigen::Vector3f& p : surface.get()) {
+        out.surface.push_back(to_msg(left_in_base * p.cast<double>()));
+      }
+    } catch (const std::invalid_argument& e) {
+      LOG_WARN << "no surface: " << e.what();
     }
   }
   for (const auto& f : result.features) {
