@@ -9,6 +9,8 @@
 namespace binpick::camera {
 namespace {
 
+constexpr double kMaxExposure = 100;
+
 msg::Image to_image(const cv::Mat& grey) {
   msg::Image image;
   if (grey.empty()) return image;  // 0 x 0: not taken
@@ -94,6 +96,13 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
   frame.header = runtime_.header(request.header.request_id);
   frame.purpose = request.purpose;
   frame.hint = request.hint;
+  // 0 asks for the prepared exposure; a multiple beyond 100 is no camera's.
+  if (!(request.exposure >= 0 && request.exposure <= kMaxExposure)) {
+    frame.status = msg::Status::rejected;
+    frame.reason = "exposure " + std::to_string(request.exposure) +
+                   ": expected a multiple of the camera's base exposure in (0, 100], or 0";
+    return frame;
+  }
   std::optional<msg::RobotState> robot;
   {
     std::unique_lock lock(mutex_);
@@ -111,10 +120,11 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
     return frame;
   }
   frame.flange_pose = robot->flange_pose;
-  const bool stereo = request.purpose != msg::CapturePurpose::overview;
+  const bool stereo = request.purpose != msg::CapturePurpose::overview || request.with_right;
   try {
-    const auto images =
-        backend_->capture(geometry::from_msg(frame.flange_pose), stereo, request.header.request_id);
+    const double exposure = request.exposure > 0 ? request.exposure : settings_.exposure;
+    const auto images = backend_->capture(geometry::from_msg(frame.flange_pose), stereo,
+                                          request.header.request_id, exposure);
     frame.left = to_image(images.left);
     frame.right = to_image(images.right);
   } catch (const CaptureError& e) {

@@ -27,6 +27,9 @@ struct NodeSettings {
   // gateway can take a second or two, and a failed frame would cost the sequencer a look.
   std::chrono::milliseconds first_state_wait{3000};
   std::size_t remembered_frames = 4;  // replies kept for repeated request ids
+  // The multiple of the camera's base exposure a request with exposure 0 gets: the cell data's
+  // calibration/camera.yaml, which binpick cell prepare writes.
+  double exposure = 1;
 };
 
 // Why no frame can be taken with this robot state, or nullopt.

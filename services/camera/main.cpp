@@ -2,6 +2,7 @@
 // camera node until SIGTERM.
 #include <algorithm>
 #include <array>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -9,7 +10,9 @@
 #include <string_view>
 #include <vector>
 
+#include "binpick/cell/cell_data.hpp"
 #include "binpick/config/config.hpp"
+#include "binpick/log/log.hpp"
 #include "binpick/service/service.hpp"
 #include "camera_node.hpp"
 #include "files_backend.hpp"
@@ -35,6 +38,11 @@ Backends:
           the cell's true rig: config/cell.yaml's nominal rig perturbed by sim.seed
   files   replays a folder of recorded pairs (*left*.png with *right*.png), in name order
   v4l2    USB cameras through OpenCV: two devices, or one delivering side-by-side pairs
+
+Exposure: the cell folder's calibration/camera.yaml (--data, else cell.yaml's data_folder), which
+binpick cell prepare writes, sets it as a multiple of the camera's base exposure (sim: the cell
+file's sim.exposure; v4l2: the device's when opened; files: as recorded); without it, the base.
+A CaptureRequest may ask for another multiple.
 
 options (each overrides the settings file):
   --backend sim|files|v4l2   (default sim)
@@ -147,6 +155,13 @@ int main(int argc, char** argv) {
       default:
         source = std::make_unique<camera::V4l2Backend>(s.v4l2);
     }
-    return std::make_unique<camera::CameraNode>(runtime, std::move(source), s.node);
+    auto node = s.node;
+    node.exposure = cell::read_camera_settings(runtime.data()).exposure;
+    LOG_INFO << "exposure " << node.exposure << " x the camera's base ("
+             << (std::filesystem::exists(runtime.data().camera_file())
+                     ? runtime.data().camera_file().string()
+                     : std::string("not prepared: the base"))
+             << ")";
+    return std::make_unique<camera::CameraNode>(runtime, std::move(source), node);
   });
 }

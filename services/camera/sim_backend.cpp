@@ -32,7 +32,8 @@ const sim::PartModel& SimBackend::model(const std::string& part) {
   }
 }
 
-Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed) {
+Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
+                           double exposure) {
   std::optional<msg::sim::World> world;
   {
     // Right after start-up discovery may still be under way: the sim's (transient-local)
@@ -61,8 +62,9 @@ Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::ui
   }
   if (!renderer_) renderer_ = std::make_unique<render::Renderer>();
   try {
-    auto pair = scene_.render_stereo(*renderer_, rig_, flange, meshes,
-                                     look ? look->part.look : sim::Look{}, seed, boards, stereo);
+    auto pair =
+        scene_.render_stereo(*renderer_, rig_, flange, meshes, look ? look->part.look : sim::Look{},
+                             seed, boards, stereo, exposure);
     Images out;
     out.left = std::move(pair.left);
     out.right = std::move(pair.right);

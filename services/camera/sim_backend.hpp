@@ -24,7 +24,8 @@ namespace binpick::camera {
 class SimBackend : public Backend {
  public:
   SimBackend(bus::Participant& participant, const cell::CellConfig& cell);
-  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed) override;
+  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
+                 double exposure) override;
 
  private:
   const sim::PartModel& model(const std::string& part);

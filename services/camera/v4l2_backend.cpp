@@ -34,9 +34,24 @@ V4l2Backend::V4l2Backend(const V4l2Settings& settings) : settings_(settings) {
   open(left_, settings_.left, side_by_side ? 2 * settings_.width : settings_.width,
        settings_.height);
   if (!side_by_side) open(right_, settings_.right, settings_.width, settings_.height);
+  base_exposure_ = left_.get(cv::CAP_PROP_EXPOSURE);
 }
 
-Images V4l2Backend::capture(const Eigen::Isometry3d&, bool stereo, std::uint64_t) {
+void V4l2Backend::set_exposure(double exposure) {
+  if (exposure == exposure_) return;
+  // The device's own units: its exposure when opened is the base the multiple applies to.
+  if (!(base_exposure_ > 0)) {
+    throw CaptureError("v4l2: " + settings_.left +
+                       " reports no exposure control; cannot take a frame at " +
+                       std::to_string(exposure) + " x its exposure");
+  }
+  left_.set(cv::CAP_PROP_EXPOSURE, base_exposure_ * exposure);
+  if (right_.isOpened()) right_.set(cv::CAP_PROP_EXPOSURE, base_exposure_ * exposure);
+  exposure_ = exposure;
+}
+
+Images V4l2Backend::capture(const Eigen::Isometry3d&, bool stereo, std::uint64_t, double exposure) {
+  set_exposure(exposure);
   // Both grabs first, then both retrieves: the two exposures as close in time as V4L2 allows.
   const bool two = !settings_.right.empty() && stereo;
   if (!left_.grab() || (two && !right_.grab())) throw CaptureError("v4l2: grab failed");

@@ -21,12 +21,17 @@ class V4l2Backend : public Backend {
  public:
   // Opens the devices; throws std::runtime_error naming the one that cannot be opened.
   explicit V4l2Backend(const V4l2Settings& settings);
-  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed) override;
+  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
+                 double exposure) override;
 
  private:
+  void set_exposure(double exposure);
+
   V4l2Settings settings_;
   cv::VideoCapture left_;
   cv::VideoCapture right_;
+  double base_exposure_ = 0;  // the device's, when opened
+  double exposure_ = 1;       // the multiple of it set now
 };
 
 }  // namespace binpick::camera

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -22,6 +24,7 @@
 #include "binpick/bus/bus.hpp"
 #include "binpick/calib/calib_io.hpp"
 #include "binpick/calib/calibration.hpp"
+#include "binpick/calib/exposure.hpp"
 #include "binpick/calib/hand_eye.hpp"
 #include "binpick/cell/cell_config.hpp"
 #include "binpick/cell/cell_data.hpp"
@@ -40,6 +43,9 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 constexpr double kDeg = std::numbers::pi / 180;
+// Calibration targets are matte: they are taken at the camera's base exposure, and so is the
+// first look for a part; the part's own exposure is measured on it (settle_exposure).
+constexpr double kBaseExposure = 1;
 
 // The preparation could not be done (a process, a motion, a capture or a calibration failed):
 // one line, exit code 1.
@@ -169,10 +175,12 @@ class CellClient {
     throw PrepareError("no answer from the robot gateway to the move to " + what + " in 60 s");
   }
 
-  // A frame of `purpose`, asked again (with a new id) while the camera cannot take it yet.
-  msg::StereoFrame capture(msg::CapturePurpose purpose) {
+  // A frame of `purpose` at `exposure` (a multiple of the camera's base), asked again (with a
+  // new id) while the camera cannot take it yet.
+  msg::StereoFrame capture(msg::CapturePurpose purpose, double exposure) {
     msg::CaptureRequest request;
     request.purpose = purpose;
+    request.exposure = exposure;
     std::string reason = "no answer";
     const auto deadline = Clock::now() + 60s;
     while (Clock::now() < deadline) {
@@ -359,7 +367,7 @@ json calibrate(CellClient& client, const cell::CellConfig& cell, const Options& 
   Eigen::Isometry3d search = cell::overview_camera_pose(cell);
   search.translation() = cell.bin.pose * Eigen::Vector3d(0, 0, 0.9);
   client.move(left_of_centre(search, nominal) * flange_to_left, "the target search pose");
-  const auto first = client.capture(msg::CapturePurpose::calibration);
+  const auto first = client.capture(msg::CapturePurpose::calibration, kBaseExposure);
   const auto captures = data.root() / "calibration" / "captures";
   std::filesystem::create_directories(captures);
   const cv::Mat search_image = grey(first.left);
@@ -419,7 +427,7 @@ json calibrate(CellClient& client, const cell::CellConfig& cell, const Options& 
       std::cout << "  " << name << ": skipped, " << e.what() << std::endl;
       continue;
     }
-    const auto frame = client.capture(msg::CapturePurpose::calibration);
+    const auto frame = client.capture(msg::CapturePurpose::calibration, kBaseExposure);
     const cv::Mat left = grey(frame.left), right = grey(frame.right);
     image_size = left.size();
     cv::imwrite((captures / (std::string(name) + "-left.png")).string(), left);
@@ -569,6 +577,33 @@ void save_model(const cell::CellData& data, const std::string& part, const pose:
   vision::save_shape_model(m.model, (data.part_folder(part) / m.registered.file).string());
 }
 
+// The camera's exposure for the part, from views of it at the fine view where it is now: down
+// while its faces clip, then scaled so that its brightest faces sit below full scale (the
+// multiple of the camera's base exposure; the views are kept in no file).
+double settle_exposure(CellClient& client, const std::string& part) {
+  constexpr int kMaxViews = 10;
+  double exposure = kBaseExposure;
+  for (int view = 1; view <= kMaxViews; ++view) {
+    const auto frame = client.capture(msg::CapturePurpose::registration, exposure);
+    const auto check = calib::check_exposure({grey(frame.left), grey(frame.right)});
+    const double next = calib::next_exposure(exposure, check);
+    std::ostringstream line;
+    line << "  exposure " << std::setprecision(3) << exposure << ": "
+         << 100 * check.clipped_fraction << " % clipped, bright faces at " << check.bright_grey
+         << " grey";
+    std::cout << line.str() << std::endl;
+    if (next == exposure) {
+      if (check.clipped) {
+        throw PrepareError(part + ": the part's faces clip even at " + std::to_string(exposure) +
+                           " x the camera's base exposure");
+      }
+      return exposure;
+    }
+    exposure = next;
+  }
+  throw PrepareError(part + ": no exposure settled in " + std::to_string(kMaxViews) + " views");
+}
+
 json register_part(CellClient& client, const cell::CellConfig& cell, const Options& o,
                    const cell::CellData& data, const std::filesystem::path& work_dir,
                    const std::string& name) {
@@ -585,25 +620,25 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
   const Scene scene(client, o, work_dir / ("reference-" + name),
                     {"--scene", "reference", "--part", name});
 
-  // The overview, through the calibrated hand-eye transform.
+  // The overview, through the calibrated hand-eye transform; at the base exposure, which
+  // finds the part's outline well enough.
   client.move(cell::overview_camera_pose(cell) * flange_to_left, "the overview pose");
-  const auto overview = client.capture(msg::CapturePurpose::overview);
-  const cv::Mat overview_left = grey(overview.left);
+  const auto search = client.capture(msg::CapturePurpose::overview, kBaseExposure);
   const auto captures = data.part_folder(name) / "captures";
   std::filesystem::create_directories(captures);
-  cv::imwrite((captures / "overview-left.png").string(), overview_left);
-  const Eigen::Isometry3d overview_flange = geometry::from_msg(overview.flange_pose);
-  const auto rough = find_reference_part(overview_left, rig, overview_flange, cell, height);
+  const auto rough = find_reference_part(grey(search.left), rig,
+                                         geometry::from_msg(search.flange_pose), cell, height);
   if (!rough) throw PrepareError(name + ": no part found on the bin floor in the overview image");
   std::cout << "  part found in the overview near x " << std::setprecision(4) << rough->x() * 1e3
             << " y " << rough->y() * 1e3 << " mm" << std::endl;
 
-  // The fine view: the reference pose and the first fine model.
+  // The fine view: the exposure, the reference pose and the first fine model.
   const double fine = cell.poses.fine_distance;
   client.move(fine_camera(cell, rig, *rough, fine) * flange_to_left,
               "the fine view above the part");
+  const double exposure = settle_exposure(client, name);
   const auto fine_view =
-      stereo_view(client.capture(msg::CapturePurpose::registration), captures, "fine-0");
+      stereo_view(client.capture(msg::CapturePurpose::registration, exposure), captures, "fine-0");
   auto registered =
       pose::register_fine_view(fine_view, rig, part, cell.bin.pose, *rough, "fine_0.yml");
   if (!registered.ok)
@@ -625,8 +660,8 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
     const std::string file = "fine_" + std::to_string(fine_models.size()) + ".yml";
     client.move(fine_camera(cell, rig, origin, fine, tilt, azimuth) * flange_to_left,
                 "a tilted fine view");
-    const auto view = stereo_view(client.capture(msg::CapturePurpose::registration), captures,
-                                  "fine-" + std::to_string(fine_models.size()));
+    const auto view = stereo_view(client.capture(msg::CapturePurpose::registration, exposure),
+                                  captures, "fine-" + std::to_string(fine_models.size()));
     const auto trained = pose::train_fine_model(view, rig, part, registered.reference_pose, file);
     if (!trained.ok) {
       std::cout << "  " << file << " (tilted " << tilt << " deg) not trained: " << trained.reason
@@ -652,6 +687,11 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
     overview_models.push_back(file);
     return m;
   };
+  client.move(cell::overview_camera_pose(cell) * flange_to_left, "the overview pose");
+  const auto overview = client.capture(msg::CapturePurpose::overview, exposure);
+  const cv::Mat overview_left = grey(overview.left);
+  cv::imwrite((captures / "overview-left.png").string(), overview_left);
+  const Eigen::Isometry3d overview_flange = geometry::from_msg(overview.flange_pose);
   const auto first = add_overview(overview_left, overview_flange, {});
   pose::RegistrationOptions low_contrast;
   low_contrast.model.contrast = first.model.contrast * 0.6;
@@ -659,7 +699,7 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
   Eigen::Isometry3d aside = cell::overview_camera_pose(cell);
   aside.translation() += cell.bin.pose.linear() * Eigen::Vector3d(0.15, 0.1, 0);
   client.move(aside * flange_to_left, "an overview pose aside");
-  const auto aside_frame = client.capture(msg::CapturePurpose::overview);
+  const auto aside_frame = client.capture(msg::CapturePurpose::overview, exposure);
   const cv::Mat aside_left = grey(aside_frame.left);
   cv::imwrite((captures / "overview-aside-left.png").string(), aside_left);
   add_overview(aside_left, geometry::from_msg(aside_frame.flange_pose), {});
@@ -676,6 +716,7 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
             << " taught grasps: wrote " << data.registration_file(name).string() << " ("
             << seconds_since(start) << ")" << std::endl;
   return {{"part", name},
+          {"exposure", exposure},
           {"reference_pose", pose_json(registered.reference_pose)},
           {"features_used", registered.object.features_used},
           {"reprojection_rms_px", registered.object.rms_reprojection_px},
@@ -778,8 +819,24 @@ int cell_prepare(config::ArgReader args) {
     CellClient client(o.domain, cell.cell_id);
     if (o.calibrate) report["calibration"] = calibrate(client, cell, o, data, work_dir);
     report["parts"] = json::array();
+    std::optional<double> exposure;
     for (const auto& name : o.parts) {
       report["parts"].push_back(register_part(client, cell, o, data, work_dir, name));
+      const double e = report["parts"].back().at("exposure").get<double>();
+      exposure = std::min(exposure.value_or(e), e);
+    }
+    if (exposure) {
+      // One camera for every part: the exposure none of them clips at, parts registered
+      // before included.
+      const auto before = data.registered_parts();
+      const bool others = std::any_of(before.begin(), before.end(), [&](const std::string& p) {
+        return std::find(o.parts.begin(), o.parts.end(), p) == o.parts.end();
+      });
+      if (others) exposure = std::min(*exposure, cell::read_camera_settings(data).exposure);
+      cell::write_camera_settings(data, {.exposure = *exposure});
+      report["exposure"] = *exposure;
+      std::cout << "camera exposure " << *exposure << " x its base: wrote "
+                << data.camera_file().string() << std::endl;
     }
   } catch (const PrepareError& e) {
     std::cerr << "binpick: cell prepare: " << e.what() << "\n";

@@ -89,7 +89,7 @@ struct StationResult {
   Station station;
   bool ok = false;
   std::string reason;
-  Six error{};  // |estimated - commanded| per component
+  Six error{};  // estimated - commanded per component (signed; the tables take |error|)
   double pose_ms = 0;
 };
 
@@ -170,13 +170,15 @@ Eigen::Isometry3d reached(const Eigen::Isometry3d& commanded, const cell::SimErr
 }
 
 // The cell's simulated stereo camera as the camera service's sim backend renders it: the bin
-// and the part from the true (perturbed) rig, with the cell's blur, noise and exposure.
+// and the part from the true (perturbed) rig, with the cell's blur and noise, at the exposure
+// the cell was prepared with.
 class SimCamera {
  public:
   SimCamera(const cell::CellConfig& cell, const sim::PartModel& part,
-            const Eigen::Isometry3d& part_in_base)
+            const Eigen::Isometry3d& part_in_base, double exposure)
       : rig_(geometry::perturbed_rig(cell.nominal_rig, cell.sim.rig_perturbation, cell.sim.seed)),
         part_(part),
+        exposure_(exposure),
         scene_(cell) {
     meshes_ = scene_.bin();
     meshes_.push_back({&part_.mesh, part_in_base, 1, part_.part.look.albedo});
@@ -186,7 +188,8 @@ class SimCamera {
   // The pair with the flange truly at `flange`, stamped with the flange pose `reported`.
   pose::StereoView capture(const Eigen::Isometry3d& flange, const Eigen::Isometry3d& reported,
                            std::uint64_t seed) {
-    auto pair = scene_.render_stereo(renderer_, rig_, flange, meshes_, part_.part.look, seed);
+    auto pair = scene_.render_stereo(renderer_, rig_, flange, meshes_, part_.part.look, seed, {},
+                                     true, exposure_);
     pose::StereoView view;
     view.flange_in_base = reported;
     view.left = std::move(pair.left);
@@ -197,6 +200,7 @@ class SimCamera {
  private:
   geometry::StereoRig rig_;
   const sim::PartModel& part_;
+  double exposure_;  // the camera's, as the cell was prepared
   render::CellScene scene_;
   std::vector<render::MeshInstance> meshes_;
   render::Renderer renderer_;
@@ -218,7 +222,7 @@ Stats table(const std::vector<StationResult>& results, bool rotation) {
       ++s.failed;
       continue;
     }
-    for (std::size_t k = 0; k < 6; ++k) values[k].push_back(r.error[k]);
+    for (std::size_t k = 0; k < 6; ++k) values[k].push_back(std::abs(r.error[k]));
   }
   for (std::size_t k = 0; k < 6; ++k) {
     const auto& v = values[k];
@@ -374,7 +378,8 @@ Options parse(config::ArgReader& args) {
   return o;
 }
 
-void print_error_model(const cell::CellConfig& cell, const geometry::StereoRig& true_rig) {
+void print_error_model(const cell::CellConfig& cell, const geometry::StereoRig& true_rig,
+                       double exposure) {
   const auto& m = cell.sim;
   std::cout << "error model (config/cell.yaml sim:, unchanged): image noise sigma "
             << m.image_noise_grey << " grey, blur sigma " << m.blur_sigma_px << " px, "
@@ -387,7 +392,9 @@ void print_error_model(const cell::CellConfig& cell, const geometry::StereoRig& 
             << m.rig_perturbation.extrinsic_rad / kDeg << " deg / "
             << m.rig_perturbation.extrinsic_m * 1e3 << " mm; robot repeatability "
             << m.robot_repeatability * 1e3 << " mm / " << m.robot_repeatability_rad / kDeg
-            << " deg at every stop\n";
+            << " deg at every stop\n"
+            << "camera exposure " << exposure << " x its base (sim.exposure " << m.exposure
+            << "), as cell prepare set it so that the part's faces do not clip\n";
 }
 
 }  // namespace
@@ -427,7 +434,8 @@ int eval_accuracy(config::ArgReader args) {
   const Eigen::Isometry3d& reference_flange = registration.reference_flange;
   const Eigen::Vector3d part_in_flange =
       reference_flange.inverse() * registration.reference_pose.translation();
-  SimCamera camera(cell, part, registration.reference_pose);
+  const double exposure = cell::read_camera_settings(data).exposure;
+  SimCamera camera(cell, part, registration.reference_pose, exposure);
   const pose::PoseHint hint{registration.reference_pose.translation(), std::nullopt};
   const auto plan = stations(o, part_in_flange);
   // 0 (features all on the axis) leaves the turn about z unmeasured: not scored modulo a turn.
@@ -440,7 +448,7 @@ int eval_accuracy(config::ArgReader args) {
             << ", " << plan.size() << " stations, seed " << o.seed << "\n"
             << "calibration and registration: " << data.root().string()
             << "; views rendered in-process with the sim's true rig\n";
-  print_error_model(cell, camera.true_rig());
+  print_error_model(cell, camera.true_rig(), exposure);
 
   sim::Random random(o.seed ^ 0x5eedacc0ULL);
   std::uint64_t view_seed = o.seed * 100000;
@@ -476,7 +484,7 @@ int eval_accuracy(config::ArgReader args) {
         const Six est =
             components(seen_motion(object_in_reference, in_flange(p), symmetry, plan[i].motion));
         const Six ground = components(plan[i].motion);
-        for (std::size_t k = 0; k < 6; ++k) r.error[k] = std::abs(est[k] - ground[k]);
+        for (std::size_t k = 0; k < 6; ++k) r.error[k] = est[k] - ground[k];
       } else {
         ++failed;
       }
@@ -532,6 +540,7 @@ int eval_accuracy(config::ArgReader args) {
                            {"blur_sigma_px", cell.sim.blur_sigma_px},
                            {"robot_repeatability_mm", cell.sim.robot_repeatability * 1e3},
                            {"robot_repeatability_deg", cell.sim.robot_repeatability_rad / kDeg}}},
+                         {"exposure", exposure},
                          {"stations", stations_json}};
     std::ofstream out(o.json_path);
     out << report.dump(2) << "\n";

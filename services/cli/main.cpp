@@ -194,7 +194,8 @@ options of eval accuracy (after binpick cell prepare):
   --stations RUNS   only these runs, RUN[,RUN...] of X, Y, Z, RX, RY, RZ (default all)
   --quick           4 stations per run (its halves and quarters) instead of 21 or 41
   --json FILE       also write {"table1": {"X": {"mean", "std", "max"}, ...}, "table2",
-                    "method", "stations": [per-station errors]}
+                    "method", "stations": [each station's error, estimated - commanded,
+                    signed]}
   --plot FILE.png   also draw the position and rotation error per station
 
 options of eval bins (after binpick cell prepare):

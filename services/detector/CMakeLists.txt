@@ -12,7 +12,8 @@ binpick_add_library(binpick_detector_node SOURCES detector_node.cpp
 # The headers live next to main.cpp, so that the folder reads top to bottom.
 target_include_directories(binpick_detector PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
-binpick_add_executable(binpick-detector SOURCES main.cpp LIBS binpick_detector_node binpick_config)
+binpick_add_executable(binpick-detector SOURCES main.cpp LIBS binpick_detector_node binpick_pose
+  binpick_config)
 target_compile_definitions(binpick-detector_objects PRIVATE BINPICK_VERSION="${PROJECT_VERSION}")
 
 if(BINPICK_TESTS)
@@ -20,7 +21,8 @@ if(BINPICK_TESTS)
     LIBS binpick_detector binpick_scenes binpick_calib binpick_test_headers LABELS unit NEUTRAL
     TIMEOUT 180)
   binpick_add_test(detector_node_test SOURCES tests/detector_node_test.cpp
-    LIBS binpick_detector_node binpick_scenes binpick_test_support LABELS unit DOMAINS 1 TIMEOUT 180)
+    LIBS binpick_detector_node binpick_scenes binpick_render binpick_test_support LABELS unit
+    DOMAINS 2 TIMEOUT 180)
   binpick_add_test(detector_process_test SOURCES tests/detector_process_test.cpp
     LIBS binpick_test_support binpick_cell binpick_calib binpick_vision LABELS integration
     DOMAINS 1 TIMEOUT 120)

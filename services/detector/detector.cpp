@@ -42,6 +42,18 @@ vision::SearchOptions default_search() {
   return o;
 }
 
+vision::SurfaceOptions overview_surface_options() {
+  vision::SurfaceOptions o;
+  o.image_scale = 0.5;
+  o.min_depth = 0.9;
+  o.max_depth = 1.5;
+  o.cell_size = 0.005;
+  // From 1.4 m plain faces and the floor match poorly: without this, a fifth of the points
+  // lay over 15 mm nearer than any surface around them (4 % with it, the rendered pile).
+  o.min_texture = 4;
+  return o;
+}
+
 CandidateDetector::CandidateDetector(std::vector<OverviewModel> models, LeftCamera camera,
                                      sim::Bin bin, vision::SearchOptions search)
     : models_(std::move(models)),

@@ -25,6 +25,7 @@
 #include "binpick/msg/types.hpp"
 #include "binpick/sim/pile.hpp"
 #include "binpick/vision/shape_model.hpp"
+#include "binpick/vision/stereo_surface.hpp"
 
 namespace binpick::detector {
 
@@ -58,6 +59,11 @@ struct LeftCamera {
 // floor here. Rigid with polarity used measured best on the bench scenes. At most 40
 // candidates. The region of interest is the detector's (the bin), whatever `roi` says.
 vision::SearchOptions default_search();
+
+// The overview pair's surface (DetectorNode): half-size images, 0.9-1.5 m from the left
+// camera (the reference cell's bin from its 1.4 m overview, floor to above the rim), one point
+// per 5 mm, where the image has texture (4 grey/px).
+vision::SurfaceOptions overview_surface_options();
 
 struct Detection {
   std::vector<msg::Candidate> candidates;  // best first; ids 1, 2, ... in that order

@@ -1,6 +1,7 @@
 #include "detector_node.hpp"
 
 #include <chrono>
+#include <future>
 #include <opencv2/imgproc.hpp>
 
 #include "binpick/geometry/pose.hpp"
@@ -8,13 +9,14 @@
 
 namespace binpick::detector {
 
-cv::Mat grey_image(const msg::Image& image) {
-  if (image.width == 0 || image.height == 0) throw DetectError("the frame has no left image");
+cv::Mat grey_image(const msg::Image& image, const std::string& name) {
+  if (image.width == 0 || image.height == 0)
+    throw DetectError("the frame has no " + name + " image");
   const std::size_t channels = image.encoding == msg::ImageEncoding::mono8  ? 1
                                : image.encoding == msg::ImageEncoding::bgr8 ? 3
                                                                             : 0;
   if (channels == 0) {
-    throw DetectError(std::string("left image encoding ") +
+    throw DetectError(name + " image encoding " +
                       (image.encoding == msg::ImageEncoding::mono16
                            ? "mono16"
                            : std::to_string(static_cast<std::uint32_t>(image.encoding))) +
@@ -23,7 +25,7 @@ cv::Mat grey_image(const msg::Image& image) {
   const std::size_t row = static_cast<std::size_t>(image.width) * channels;
   const std::size_t needed = static_cast<std::size_t>(image.step) * (image.height - 1) + row;
   if (image.step < row || image.data.size() < needed) {
-    throw DetectError("left image " + std::to_string(image.width) + "x" +
+    throw DetectError(name + " image " + std::to_string(image.width) + "x" +
                       std::to_string(image.height) + " step " + std::to_string(image.step) +
                       " does not fit its " + std::to_string(image.data.size()) + " bytes");
   }
@@ -38,10 +40,11 @@ cv::Mat grey_image(const msg::Image& image) {
 }
 
 DetectorNode::DetectorNode(service::Runtime& runtime, CandidateDetector detector,
-                           const NodeSettings& settings)
+                           const NodeSettings& settings, std::optional<OverviewSurface> surface)
     : runtime_(runtime),
       detector_(std::move(detector)),
       settings_(settings),
+      surface_(std::move(surface)),
       candidates_out_(runtime.participant(), bus::topics::candidates),
       frames_in_(runtime.participant(), bus::topics::stereo_frame,
                  {.on_data = [this](const msg::StereoFrame& f) { on_frame(f); }}) {}
@@ -83,9 +86,15 @@ msg::Candidates DetectorNode::answer(const msg::StereoFrame& frame) {
   BINPICK_LOG(debug, id) << "overview frame " << frame.left.width << "x" << frame.left.height
                          << ": searching";
   const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::Isometry3d flange = geometry::from_msg(frame.flange_pose);
+  std::future<std::vector<Eigen::Vector3f>> surface;
+  if (surface_ && frame.right.width > 0) {
+    surface = std::async(std::launch::async, [&] {
+      return surface_->measurer.measure(grey_image(frame.left), grey_image(frame.right, "right"));
+    });
+  }
   try {
-    auto detection =
-        detector_.detect(grey_image(frame.left), geometry::from_msg(frame.flange_pose));
+    auto detection = detector_.detect(grey_image(frame.left), flange);
     const auto ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     BINPICK_LOG(info, id) << detection.candidates.size() << " candidates in " << ms
@@ -98,6 +107,19 @@ msg::Candidates DetectorNode::answer(const msg::StereoFrame& frame) {
     reply.status = msg::Status::failed;
     reply.reason = e.what();
     BINPICK_LOG(warn, id) << "overview not searched: " << reply.reason;
+  }
+  if (surface.valid()) {
+    // A right image that cannot be matched costs the surface, not the candidates.
+    try {
+      const Eigen::Isometry3d left_in_base = flange * surface_->left_in_flange;
+      for (const Eigen::Vector3f& p : surface.get()) {
+        const Eigen::Vector3d b = left_in_base * p.cast<double>();
+        reply.surface.push_back({b.x(), b.y(), b.z()});
+      }
+      BINPICK_LOG(debug, id) << reply.surface.size() << " surface points";
+    } catch (const std::exception& e) {
+      BINPICK_LOG(warn, id) << "no surface of the overview: " << e.what();
+    }
   }
   reply.header = runtime_.header(id);
   return reply;

@@ -9,6 +9,8 @@
 
 #include "binpick/config/config.hpp"
 #include "binpick/log/log.hpp"
+#include "binpick/pose/part_pose.hpp"
+#include "binpick/pose/surface_settings.hpp"
 #include "binpick/service/service.hpp"
 #include "detector.hpp"
 #include "detector_node.hpp"
@@ -54,12 +56,22 @@ settings file (every key optional):
     greediness: 0.9           # 0..1: how early a hopeless pose is dropped
     num_matches: 40           # at most this many candidates (0: all above min_score)
     threads: 2
+  surface:                    # the bin's surface from the overview pair, for the planner
+    measure: true             # false: Candidates.surface stays empty
+    image_scale: 0.5          # of the images block-matched (0.25..1)
+    depth_mm: [900, 1500]     # from the left camera, the range searched
+    cell_mm: 5                # one point per cell of this grid
   remembered_replies: 8       # replies kept for repeated request ids
+
+An overview frame with a right image also gets the surface the pair shows (semi-global block
+matching of the rectified pair, one point per cell in the base frame) in Candidates.surface:
+the grasp planner keeps the gripper out of it beyond the fine views' narrow overlap.
 )"};
 
 struct Settings {
   std::vector<std::string> parts;
   vision::SearchOptions search = detector::default_search();
+  std::optional<vision::SurfaceOptions> surface = detector::overview_surface_options();
   detector::NodeSettings node;
 };
 
@@ -75,7 +87,8 @@ std::vector<std::string> part_list(const config::Value& value) {
 Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
-  const auto top = config::load_file(path).as_map({"parts", "search", "remembered_replies"});
+  const auto top =
+      config::load_file(path).as_map({"parts", "search", "surface", "remembered_replies"});
   if (const auto v = top.optional("parts")) s.parts = part_list(*v);
   if (const auto v = top.optional("search")) {
     const auto m = v->as_map({"min_score", "max_overlap", "scale", "polarity", "max_tilt_deg",
@@ -97,6 +110,9 @@ Settings load_settings(const std::string& path) {
     o.greediness = m.get("greediness", o.greediness, 0, 1);
     o.num_matches = static_cast<int>(m.get("num_matches", std::int64_t{o.num_matches}, 0, 100000));
     o.threads = static_cast<int>(m.get("threads", std::int64_t{o.threads}, 1, 64));
+  }
+  if (const auto v = top.optional("surface")) {
+    s.surface = pose::parse_surface_settings(*v, detector::overview_surface_options());
   }
   s.node.remembered_replies = static_cast<std::size_t>(
       top.get("remembered_replies", static_cast<std::int64_t>(s.node.remembered_replies), 1, 1000));
@@ -131,10 +147,19 @@ int main(int argc, char** argv) {
              << " registered part" << (s.parts.size() == 1 ? "" : "s") << " from "
              << data.root().string() << "; scale " << s.search.scale_min << "-"
              << s.search.scale_max << ", min score " << s.search.min_score;
+    std::optional<detector::OverviewSurface> surface;
+    if (s.surface) {
+      const auto rig = pose::load_rig(data);
+      try {
+        surface.emplace(vision::SurfaceMeasurer(rig, *s.surface), rig.left_in_flange);
+      } catch (const std::invalid_argument& e) {
+        throw config::ConfigError(data.stereo_file().string(), 0, "", e.what());
+      }
+    }
     return std::make_unique<detector::DetectorNode>(
         runtime,
         detector::CandidateDetector(std::move(models), std::move(camera), runtime.cell().bin,
                                     s.search),
-        s.node);
+        s.node, std::move(surface));
   });
 }

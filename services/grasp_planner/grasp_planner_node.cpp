@@ -141,10 +141,14 @@ GraspPlannerNode::GraspPlannerNode(service::Runtime& runtime, std::vector<Regist
                  if (c.header.cell_id != runtime_.cell_id()) return;
                  if (c.status != msg::Status::ok) return;
                  const std::lock_guard lock(mutex_);
-                 // A new overview: every candidate lies where it was seen.
+                 // A new overview: every candidate lies where it was seen, and the bin's
+                 // surface is the overview pair's.
                  if (!candidates_ || candidates_->header.request_id != c.header.request_id) {
                    planned_.clear();
                    surface_.clear();
+                   if (settings_.measured_surface) {
+                     add_surface(c.surface, c.header.request_id, "the detector's");
+                   }
                  }
                  candidates_ = c;
                }}),
@@ -174,10 +178,10 @@ void GraspPlannerNode::on_estimate(const msg::PoseEstimate& estimate) {
   if (replies_.size() > settings_.remembered_plans) replies_.pop_front();
 }
 
-void GraspPlannerNode::add_surface(const msg::PoseEstimate& estimate) {
+void GraspPlannerNode::add_surface(const std::vector<msg::Vector3>& points,
+                                   std::uint64_t request_id, const char* whose) {
   std::size_t bad = 0;
-  const std::lock_guard lock(mutex_);
-  for (const auto& p : estimate.surface) {
+  for (const auto& p : points) {
     const Eigen::Vector3d v(p.x, p.y, p.z);
     if (!v.allFinite()) {
       ++bad;
@@ -190,8 +194,8 @@ void GraspPlannerNode::add_surface(const msg::PoseEstimate& estimate) {
                    surface_.end() - static_cast<std::ptrdiff_t>(settings_.max_surface_points));
   }
   if (bad > 0) {
-    BINPICK_LOG(warn, estimate.header.request_id)
-        << bad << " surface points not finite, left out (the estimator's bug)";
+    BINPICK_LOG(warn, request_id) << bad << " surface points not finite, left out (" << whose
+                                  << " bug)";
   }
 }
 
@@ -202,7 +206,10 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
     plan.header = runtime_.header(id);
     return Reply{std::move(plan), remember};
   };
-  if (settings_.measured_surface) add_surface(estimate);
+  if (settings_.measured_surface) {
+    const std::lock_guard lock(mutex_);
+    add_surface(estimate.surface, id, "the estimator's");
+  }
   if (estimate.status != msg::Status::ok) {
     reply.status = msg::Status::failed;
     reply.reason = "no pose: " + estimate.reason;

@@ -87,8 +87,10 @@ class GraspPlannerNode : public service::Node {
     bool remember = true;  // for a repeated request id
   };
   void on_estimate(const msg::PoseEstimate& estimate);
-  // Keeps the estimate's finite surface points (under mutex_).
-  void add_surface(const msg::PoseEstimate& estimate);
+  // Keeps the finite ones of a measured surface's points (the caller holds mutex_); `whose`
+  // names the sender in the warning about the others.
+  void add_surface(const std::vector<msg::Vector3>& points, std::uint64_t request_id,
+                   const char* whose);
   Reply answer(const msg::PoseEstimate& estimate);
 
   service::Runtime& runtime_;

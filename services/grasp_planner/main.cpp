@@ -50,7 +50,9 @@ settings file (every key optional; defaults shown):
   parts: []                        # of the registered parts; empty: all registered ones
   others_from_candidates: true
   rough_margin_mm: 3               # those neighbours grown by this
-  measured_surface: true           # PoseEstimate.surface is an obstacle (collision_surface)
+  measured_surface: true           # the overview's surface (Candidates.surface) and every
+                                   # fine view's since (PoseEstimate.surface) are obstacles
+                                   # (collision_surface)
   surface_target_margin_mm: 6      #   but for its points this near the part to grasp
   surface_target_above_mm: 15      #   and this much more above its top (bright faces)
   clearance_mm: 3                  # every proxy grown by this against every obstacle

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "binpick/config/config.hpp"
+#include "binpick/pose/surface_settings.hpp"
 #include "binpick/service/service.hpp"
 #include "pose_estimator_node.hpp"
 
@@ -56,22 +57,8 @@ pose_estimator::NodeSettings load_settings(const std::string& path) {
       top.get("search_radius_mm", s.search.search_radius * 1e3, 1.0, 500.0) * 1e-3;
   s.search.max_tilt_deg = top.get("max_tilt_deg", s.search.max_tilt_deg, 0.0, 60.0);
   s.search.min_score = top.get("min_score", s.search.min_score, 0.1, 1.0);
-  if (const auto v = top.optional("surface")) {
-    const auto m = v->as_map({"measure", "image_scale", "depth_mm", "cell_mm"});
-    if (!m.get("measure", true)) {
-      s.surface.reset();
-    } else {
-      auto& o = *s.surface;
-      o.image_scale = m.get("image_scale", o.image_scale, 0.25, 1.0);
-      if (const auto depth = m.optional("depth_mm")) {
-        const auto range = depth->as_numbers(2, 10, 10000);
-        if (range[0] >= range[1]) depth->fail("expected [near, far] with near < far");
-        o.min_depth = range[0] * 1e-3;
-        o.max_depth = range[1] * 1e-3;
-      }
-      o.cell_size = m.get("cell_mm", o.cell_size * 1e3, 0.5, 100.0) * 1e-3;
-    }
-  }
+  if (const auto v = top.optional("surface"))
+    s.surface = pose::parse_surface_settings(*v, *s.surface);
   s.remembered_replies = static_cast<std::size_t>(
       top.get("remembered_replies", static_cast<std::int64_t>(s.remembered_replies), 1, 1024));
   return s;

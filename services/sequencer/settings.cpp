@@ -31,6 +31,8 @@ const char* const settings_usage =
   tilted_when_none_pickable: true  also before "none pickable" (pile untouched); reaches
                           deeper, beside parts the detector missed (the planner keeps out of
                           the surface the fine view measured)
+  overview_surface: true  overviews of both cameras: the detector measures the bin's surface,
+                          which the planner keeps the gripper out of beyond the fine view
   save_failures: true     frames and results of failed attempts under <data>/failures/
   speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
                           (0: the planner's own)
@@ -49,7 +51,7 @@ Settings load_settings(const std::string& path) {
   const auto top = config::load_file(path).as_map(
       {"deadlines_s", "tries", "tilts", "max_candidates", "priority", "rescan", "max_picks",
        "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
-       "tilted_when_none_pickable", "save_failures", "speeds", "autostart"});
+       "tilted_when_none_pickable", "overview_surface", "save_failures", "speeds", "autostart"});
   if (const auto v = top.optional("deadlines_s")) {
     const auto m = v->as_map({"move", "overview", "pose", "grasp", "state"});
     s.move_deadline = m.get("move", s.move_deadline, 0.01, 3600);
@@ -90,6 +92,7 @@ Settings load_settings(const std::string& path) {
         .fail("more views than tilts (" + std::to_string(s.tilts.size()) + ")");
   }
   s.tilted_when_none_pickable = top.get("tilted_when_none_pickable", s.tilted_when_none_pickable);
+  s.overview_surface = top.get("overview_surface", s.overview_surface);
   s.save_failures = top.get("save_failures", s.save_failures);
   if (const auto v = top.optional("speeds")) {
     const auto m = v->as_map({"travel", "pick"});

@@ -57,6 +57,9 @@ struct Settings {
   // pickable": it reaches deeper into the pile, beside parts the detector did not see, which
   // the planner avoids by the measured surface of the fine view (PoseEstimate.surface).
   bool tilted_when_none_pickable = true;
+  // Overviews with both images: the detector sends the bin's surface the pair shows, which the
+  // planner keeps out of where the fine view's ~100 mm stereo overlap does not reach.
+  bool overview_surface = true;
   bool save_failures = true;  // frames and results of failed attempts under failures/
   double travel_speed = 0.5;  // [m/s] moves to the overview and fine-search views
   double pick_speed = 0;      // [m/s] cap of the plan's waypoints; 0: the planner's speeds

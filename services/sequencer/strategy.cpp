@@ -498,6 +498,7 @@ Output Strategy::command_result(const msg::RobotCommandResult& result, Now now) 
       r.header.request_id = overview_id_ = next_request_id();
       overview_frame_ns_ = 0;
       r.purpose = msg::CapturePurpose::overview;
+      r.with_right = settings_.overview_surface;
       set_status("overview: capturing");
       event(out, "capture", "overview", r.header.request_id);
       issue(out, {.phase = Phase::overview, .id = r.header.request_id, .capture = r}, now);

@@ -27,6 +27,15 @@ TEST(CellEndToEnd, Prepare) {
                          env("BINPICK_E2E_DATA") + "-prepare.log");
   std::cout << r.output;
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The camera's exposure, measured on the reference part: its top faces clip at the base.
+  std::ifstream file(env("BINPICK_E2E_DATA") + "/calibration/camera.yaml");
+  std::string line;
+  double exposure = 0;
+  while (std::getline(file, line)) {
+    if (line.starts_with("exposure: ")) exposure = std::stod(line.substr(10));
+  }
+  EXPECT_LT(exposure, 0.9);
+  EXPECT_GT(exposure, 0.2);
 }
 
 TEST(CellEndToEnd, FivePartBinEmptied) {

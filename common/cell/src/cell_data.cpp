@@ -153,4 +153,30 @@ PartRegistration read_registration(const CellData& data, const std::string& part
   return r;
 }
 
+void write_camera_settings(const CellData& data, const CameraSettings& settings) {
+  if (!(settings.exposure > 0)) {
+    throw std::invalid_argument("write_camera_settings: exposure must be > 0");
+  }
+  const auto path = data.camera_file();
+  std::filesystem::create_directories(path.parent_path());
+  const auto partial = path.string() + ".partial";
+  {
+    std::ofstream file(partial);
+    file << "# binpick camera settings (binpick cell prepare): the exposure, a multiple of the\n"
+            "# camera's base, at which no registered part's brightest face clips.\n"
+         << "exposure: " << settings.exposure << "\n";
+    if (!file) throw std::runtime_error(partial + ": cannot write the camera settings");
+  }
+  std::filesystem::rename(partial, path);
+}
+
+CameraSettings read_camera_settings(const CellData& data) {
+  CameraSettings s;
+  const auto path = data.camera_file();
+  if (!std::filesystem::exists(path)) return s;
+  const Map m = config::load_file(path.string()).as_map({"exposure"});
+  s.exposure = m.get("exposure", s.exposure, 1e-3, 100);
+  return s;
+}
+
 }  // namespace binpick::cell

@@ -35,9 +35,10 @@ CellScene::StereoImages CellScene::render_stereo(Renderer& renderer, const geome
                                                  const std::vector<MeshInstance>& meshes,
                                                  const sim::Look& look, std::uint64_t seed,
                                                  const std::vector<Chessboard>& boards,
-                                                 bool with_right) const {
+                                                 bool with_right, double exposure) const {
   const Eigen::Isometry3d left_pose = flange * rig.left_in_flange;
   auto o = options(look, (left_pose.translation() - cell_.bin.pose.translation()).norm());
+  o.exposure *= exposure;
   // The renderer's one highlight setting would wash a printed target's dark squares out.
   if (!boards.empty()) o.specular = 0;
   StereoImages out;

@@ -126,6 +126,16 @@ std::vector<Eigen::Vector3f> SurfaceMeasurer::measure(const cv::Mat& left,
   cv::copyMakeBorder(rr, padded_right, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
   m.matcher->compute(padded_left, padded_right, padded);
   const cv::Mat disparity = padded.colRange(pad, padded.cols);
+  // Where the left image has no texture, the match is the smoothness term's guess.
+  const auto min_texture = static_cast<float>(m.options.min_texture);
+  cv::Mat texture;
+  if (min_texture > 0) {
+    cv::Mat gx, gy;
+    cv::Sobel(rl, gx, CV_32F, 1, 0, 3, 1.0 / 8);
+    cv::Sobel(rl, gy, CV_32F, 0, 1, 3, 1.0 / 8);
+    cv::magnitude(gx, gy, texture);
+    cv::boxFilter(texture, texture, -1, cv::Size(m.options.block_size, m.options.block_size));
+  }
 
   // Per cell of the grid (rectified frame x, y): the depths of its pixels.
   struct Cell {
@@ -137,7 +147,9 @@ std::vector<Eigen::Vector3f> SurfaceMeasurer::measure(const cv::Mat& left,
   const double cell = m.options.cell_size;
   for (int v = 0; v < disparity.rows; ++v) {
     const auto* row = disparity.ptr<std::int16_t>(v);
+    const auto* tex = min_texture > 0 ? texture.ptr<float>(v) : nullptr;
     for (int u = 0; u < disparity.cols; ++u) {
+      if (tex != nullptr && tex[u] < min_texture) continue;
       const double d = row[u] / 16.0;
       // Invalid (below the range), or at either end of it (saturated), or matched into the
       // padding: no pixel of the right image is there.

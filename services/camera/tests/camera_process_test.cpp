@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <numeric>
@@ -74,8 +75,12 @@ TEST(CameraProcess, AnswersACaptureRequestWithARenderedFrameAtTheRobotStatePose)
                           "--domain", d, "--journal", dir.path() + "/ids", "--log-level", "warn"});
   // In the cross-vendor variant the camera is the peer vendor's too: RobotState and the
   // frames cross vendors, as sim/World does.
-  process::Child camera(bin(testkit::peer_vendor(), "binpick-camera"),
-                        {"--backend", "sim", "--domain", d, "--log-level", "warn"});
+  // The cell was prepared at half the base exposure.
+  std::filesystem::create_directories(dir.path() + "/cell/calibration");
+  dir.write("cell/calibration/camera.yaml", "exposure: 0.5\n");
+  process::Child camera(
+      bin(testkit::peer_vendor(), "binpick-camera"),
+      {"--backend", "sim", "--domain", d, "--data", dir.path() + "/cell", "--log-level", "warn"});
 
   // The overview pose: the left camera 1.4 m above the bin floor, with the nominal hand-eye
   // (the true one differs: that is calibration's business).
@@ -99,10 +104,13 @@ TEST(CameraProcess, AnswersACaptureRequestWithARenderedFrameAtTheRobotStatePose)
   }
   ASSERT_TRUE(moved) << "the robot never reached the overview pose";
 
-  auto capture = [&](std::uint64_t id, msg::CapturePurpose purpose, double& latency_ms) {
+  auto capture = [&](std::uint64_t id, msg::CapturePurpose purpose, double& latency_ms,
+                     double exposure = 0, bool with_right = false) {
     msg::CaptureRequest request;
     request.header = {.cell_id = cell.cell_id, .source = "test", .request_id = id};
     request.purpose = purpose;
+    request.exposure = exposure;
+    request.with_right = with_right;
     for (auto deadline = Clock::now() + 30s; Clock::now() < deadline;) {
       const auto t0 = Clock::now();
       requests.write(request);
@@ -111,7 +119,7 @@ TEST(CameraProcess, AnswersACaptureRequestWithARenderedFrameAtTheRobotStatePose)
         for (auto& f : frames.take()) {
           if (f.header.request_id != id) continue;
           latency_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-          if (f.status == msg::Status::ok) return f;
+          if (f.status == msg::Status::ok || f.status == msg::Status::rejected) return f;
           answer = Clock::now();  // not ready yet (no RobotState or world): ask again
         }
       }
@@ -145,6 +153,26 @@ TEST(CameraProcess, AnswersACaptureRequestWithARenderedFrameAtTheRobotStatePose)
   EXPECT_NE(fine.left.data, fine.right.data) << "the right camera sees from 100 mm aside";
   std::cout << "capture latency: overview (left) " << overview_ms << " ms, fine (stereo) "
             << fine_ms << " ms\n";
+
+  // Exposure: the prepared one unless the request asks for a multiple of the base.
+  double unused = 0;
+  const auto half = capture(12, msg::CapturePurpose::overview, unused, 0.5);
+  const auto base = capture(13, msg::CapturePurpose::overview, unused, 1.0);
+  ASSERT_EQ(half.status, msg::Status::ok) << half.reason;
+  ASSERT_EQ(base.status, msg::Status::ok) << base.reason;
+  EXPECT_NEAR(mean(half.left), mean(overview.left), 1.0) << "the prepared exposure is 0.5";
+  EXPECT_GT(mean(base.left) / mean(overview.left), 1.6);
+  EXPECT_LT(mean(base.left) / mean(overview.left), 2.05);
+  // An overview asked with the right image (the detector's surface of the bin).
+  const auto pair = capture(20, msg::CapturePurpose::overview, unused, 0, true);
+  ASSERT_EQ(pair.status, msg::Status::ok) << pair.reason;
+  EXPECT_EQ(pair.right.data.size(), 640u * 480u);
+  std::uint64_t id = 14;
+  for (const double bad : {-1.0, 1e3, std::nan("")}) {
+    const auto refused = capture(id++, msg::CapturePurpose::overview, unused, bad);
+    EXPECT_EQ(refused.status, msg::Status::rejected) << bad;
+    EXPECT_NE(refused.reason.find("exposure"), std::string::npos) << refused.reason;
+  }
 
   ::kill(camera.pid(), SIGTERM);
   EXPECT_EQ(camera.wait_exit(10s), 0);
@@ -185,6 +213,15 @@ TEST(CameraConfig, BadSettingsOrFolderAreOneLineWithExitCode2) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("f.yaml:2"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("files.folder"), std::string::npos) << r.err;
+
+  // The prepared camera settings are checked at start-up too.
+  std::filesystem::create_directories(dir.path() + "/cell/calibration");
+  dir.write("cell/calibration/camera.yaml", "exposure: -3\n");
+  r = run_camera("--data " + dir.path() + "/cell");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("camera.yaml:1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("exposure"), std::string::npos) << r.err;
 }
 
 TEST(CameraConfig, V4l2WithoutTheDeviceIsAClearOneLineError) {

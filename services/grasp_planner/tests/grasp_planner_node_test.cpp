@@ -324,11 +324,13 @@ class Cell {
     EXPECT_TRUE(gateway_.write(*state_));
   }
 
-  void overview(std::vector<msg::Candidate> items, std::uint64_t request_id = 1) {
+  void overview(std::vector<msg::Candidate> items, std::uint64_t request_id = 1,
+                std::vector<msg::Vector3> surface = {}) {
     msg::Candidates c;
     c.header = {.cell_id = "cell-1", .source = "fake-detector", .request_id = request_id};
     c.status = msg::Status::ok;
     c.items = std::move(items);
+    c.surface = std::move(surface);
     EXPECT_TRUE(detector_.write(c));
   }
 
@@ -535,18 +537,21 @@ TEST(GraspPlannerNode, ACandidateWithAPlanIsNoObstacleUntilTheNextOverview) {
 // A flange's face leaning 28 mm above the hub's top (47 mm), as a part the overview missed:
 // measured by a fine view whose pose failed, it still blocks the next estimate's grasps, until
 // the next overview.
-TEST(GraspPlannerNode, SurfaceOfEveryFineViewSinceTheOverviewIsAnObstacle) {
+TEST(GraspPlannerNode, SurfaceOfTheOverviewAndEveryFineViewSinceIsAnObstacle) {
   Cell cell;
   cell.robot_at(fine_view);
   msg::PoseEstimate failed_view = estimate(400, flat_hub, 1);
   failed_view.status = msg::Status::failed;
   failed_view.reason = "too few features";
+  // A cover over the hub's flange, 75 mm up.
+  std::vector<msg::Vector3> cover;
   for (double x = -0.065; x <= 0.065; x += 0.004) {
     for (double y = -0.065; y <= 0.065; y += 0.004) {
       const double rho = std::hypot(x, y);
-      if (rho > 0.0275 && rho < 0.065) failed_view.surface.push_back({0.65 + x, y, 0.075});
+      if (rho > 0.0275 && rho < 0.065) cover.push_back({0.65 + x, y, 0.075});
     }
   }
+  failed_view.surface = cover;
   failed_view.surface.push_back({std::nan(""), 0, 0});  // a bad point is left out, not fatal
   std::uint64_t id = 401;
   msg::GraspPlan blocked;
@@ -569,6 +574,26 @@ TEST(GraspPlannerNode, SurfaceOfEveryFineViewSinceTheOverviewIsAnObstacle) {
     after = cell.plan(estimate(id++, flat_hub, 1));
   }
   EXPECT_EQ(after.status, msg::Status::ok) << after.reason;
+
+  // The overview's own surface (Candidates.surface) is an obstacle too, until the next one.
+  cover.push_back({0, std::nan(""), 0});
+  msg::GraspPlan under_overview;
+  for (auto deadline = Clock::now() + 10s;
+       under_overview.reason.find("collision_surface") == std::string::npos &&
+       Clock::now() < deadline;) {
+    cell.overview({candidate(1, {0.65, 0, 0}, 0)}, 3, cover);
+    std::this_thread::sleep_for(20ms);
+    under_overview = cell.plan(estimate(id++, flat_hub, 1));
+  }
+  EXPECT_TRUE(under_overview.reason.starts_with("collision_surface: ")) << under_overview.reason;
+  msg::GraspPlan clear;
+  for (auto deadline = Clock::now() + 10s;
+       clear.status != msg::Status::ok && Clock::now() < deadline;) {
+    cell.overview({candidate(1, {0.65, 0, 0}, 0)}, 4);
+    std::this_thread::sleep_for(20ms);
+    clear = cell.plan(estimate(id++, flat_hub, 1));
+  }
+  EXPECT_EQ(clear.status, msg::Status::ok) << clear.reason;
 }
 
 // Two planners on one bus, one without others_from_candidates: once the first refuses for

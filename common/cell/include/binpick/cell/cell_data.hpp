@@ -4,6 +4,7 @@
 //
 //   <root>/calibration/stereo.yaml          binpick calibrate stereo (calib_io's format)
 //   <root>/calibration/hand_eye.yaml        binpick calibrate hand-eye
+//   <root>/calibration/camera.yaml          the camera's exposure (CameraSettings, below)
 //   <root>/parts/<part>/registration.yaml   PartRegistration, below
 //   <root>/parts/<part>/<model>.yml         the shape models it names (vision::save_shape_model)
 //   <root>/journal/                         the sequencer's pick journal
@@ -28,6 +29,7 @@ class CellData {
   const std::filesystem::path& root() const { return root_; }
   std::filesystem::path stereo_file() const { return root_ / "calibration" / "stereo.yaml"; }
   std::filesystem::path hand_eye_file() const { return root_ / "calibration" / "hand_eye.yaml"; }
+  std::filesystem::path camera_file() const { return root_ / "calibration" / "camera.yaml"; }
   std::filesystem::path part_folder(const std::string& part) const {
     return root_ / "parts" / part;
   }
@@ -85,5 +87,17 @@ struct PartRegistration {
 // that does not exist).
 void write_registration(const CellData& data, const PartRegistration& registration);
 PartRegistration read_registration(const CellData& data, const std::string& part);
+
+// How the cell's camera takes its pictures, as binpick cell prepare set it up.
+struct CameraSettings {
+  // A multiple of the camera's base exposure at which no registered part's brightest face
+  // clips: a rim whose bright side saturates is found off its true place (up to 0.8 px here).
+  double exposure = 1;
+};
+
+// camera.yaml: written whole, then renamed. read_camera_settings gives the defaults when the
+// file does not exist (a cell not prepared yet) and throws config::ConfigError on a bad one.
+void write_camera_settings(const CellData& data, const CameraSettings& settings);
+CameraSettings read_camera_settings(const CellData& data);
 
 }  // namespace binpick::cell

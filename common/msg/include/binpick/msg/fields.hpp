@@ -11,14 +11,14 @@
 #define BINPICK_FIELDS_Header(F) F(cell_id) F(source) F(request_id) F(stamp_ns)
 #define BINPICK_FIELDS_CandidateHint(F) \
   F(candidate_id) F(part) F(model_id) F(image_px) F(angle) F(position)
-#define BINPICK_FIELDS_CaptureRequest(F) F(header) F(purpose) F(hint)
+#define BINPICK_FIELDS_CaptureRequest(F) F(header) F(purpose) F(hint) F(exposure) F(with_right)
 #define BINPICK_FIELDS_Image(F) F(width) F(height) F(step) F(encoding) F(data)
 #define BINPICK_FIELDS_StereoFrame(F) \
   F(header)                           \
   F(purpose) F(hint) F(flange_pose) F(capture_stamp_ns) F(left) F(right) F(status) F(reason)
 #define BINPICK_FIELDS_Candidate(F) \
   F(id) F(part) F(model_id) F(image_px) F(angle) F(scale) F(score) F(position)
-#define BINPICK_FIELDS_Candidates(F) F(header) F(status) F(reason) F(items)
+#define BINPICK_FIELDS_Candidates(F) F(header) F(status) F(reason) F(items) F(surface)
 #define BINPICK_FIELDS_FeatureObservation(F) \
   F(feature_id) F(left_px) F(right_px) F(position) F(fit_residual_px) F(reprojection_residual_px)
 #define BINPICK_FIELDS_PoseEstimate(F) \

@@ -61,6 +61,8 @@ struct CaptureRequest {
   Header header;
   CapturePurpose purpose = CapturePurpose::overview;
   CandidateHint hint;
+  double exposure = 0;      // a multiple of the camera's base; 0: as the cell was prepared
+  bool with_right = false;  // overview: the right image too
   bool operator==(const CaptureRequest&) const = default;
 };
 
@@ -105,6 +107,7 @@ struct Candidates {
   Status status = Status::ok;
   std::string reason;
   std::vector<Candidate> items;
+  std::vector<Vector3> surface;  // the overview's, base frame
   bool operator==(const Candidates&) const = default;
 };
 

@@ -34,6 +34,7 @@ class CellScene {
   // the right at left × right_in_left): grey images with options() for `look` at the left
   // camera's distance from the bin floor, noise seeds 2·seed and 2·seed + 1. The right image
   // is left empty unless `with_right`. A chessboard is matte: with boards, no highlight.
+  // `exposure` multiplies options()'s: the camera's own setting.
   struct StereoImages {
     cv::Mat left, right;  // CV_8UC1
   };
@@ -41,7 +42,7 @@ class CellScene {
                              const Eigen::Isometry3d& flange,
                              const std::vector<MeshInstance>& meshes, const sim::Look& look,
                              std::uint64_t seed, const std::vector<Chessboard>& boards = {},
-                             bool with_right = true) const;
+                             bool with_right = true, double exposure = 1) const;
 
  private:
   cell::CellConfig cell_;

@@ -21,6 +21,9 @@ struct SurfaceOptions {
   double max_depth = 0.7;           // m: nor what is farther
   int block_size = 5;               // SGBM's matched block (odd, 3..11), at the reduced size
   int uniqueness_percent = 10;
+  // Mean gradient magnitude over the block [grey/px] below which a disparity is not used: on
+  // a plain face SGBM's smoothness term fills in, often with a neighbour's depth. 0: all used.
+  double min_texture = 0;
   double cell_size = 0.004;       // m, of the output grid
   int min_cell_pixels = 3;        // valid disparities a cell needs
   double max_cell_spread = 0.01;  // m: a cell whose depths spread more (interquartile) is out
