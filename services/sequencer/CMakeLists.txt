@@ -7,7 +7,7 @@ binpick_find_opencv(core imgcodecs)
 
 binpick_add_library(binpick_sequencer
   SOURCES settings.cpp journal.cpp strategy.cpp
-  PUBLIC_LIBS binpick_msg binpick_geometry Eigen3::Eigen
+  PUBLIC_LIBS binpick_msg binpick_geometry binpick_sim Eigen3::Eigen
   PRIVATE_LIBS binpick_config binpick_process nlohmann_json::nlohmann_json)
 # The headers live next to main.cpp, so that the folder reads top to bottom.
 target_include_directories(binpick_sequencer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

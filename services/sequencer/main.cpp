@@ -20,7 +20,9 @@ search close above each (the pose-estimator's PoseEstimate, the grasp-planner's 
 tilts the camera about its X or Y when a pose fails, and executes the plan's approach, grasp,
 lift and place. It looks again after every pick, and ends the run when the bin is empty, when
 the parts left are none pickable (the reasons counted), on `binpick cell stop`, or on a robot
-fault (a collision), after which nothing moves until `binpick cell ack`.
+fault (a collision), after which nothing moves until `binpick cell ack`. An overview without
+candidates whose measured surface (Candidates.surface) still stands on the floor is no empty
+bin: "parts left, none detected".
 
 Every request has a deadline and is resent with the same id before its failure branch. Every
 state of a pick is journaled (fsync'd, <data>/journal/<instance>.jsonl) before it is acted on;

@@ -33,6 +33,7 @@ Geometry geometry_of(const service::Runtime& runtime, const cell::CellData& data
       calib::read_stereo_file(data.stereo_file().string()).right_in_left.translation() / 2;
   g.fine_distance = runtime.cell().poses.fine_distance;
   g.overview_distance = (g.overview_camera.inverse() * runtime.cell().bin.pose.translation()).z();
+  g.bin = runtime.cell().bin;
   return g;
 }
 

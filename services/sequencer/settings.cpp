@@ -33,6 +33,9 @@ const char* const settings_usage =
                           the surface the fine view measured)
   overview_surface: true  overviews of both cameras: the detector measures the bin's surface,
                           which the planner keeps the gripper out of beyond the fine view
+  parts_left_points: 40   an overview without candidates whose surface has this many points
+                          over 20 mm above the floor: "parts left, none detected", not "bin
+                          empty" (0: never)
   save_failures: true     frames and results of failed attempts under <data>/failures/
   speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
                           (0: the planner's own)
@@ -51,7 +54,8 @@ Settings load_settings(const std::string& path) {
   const auto top = config::load_file(path).as_map(
       {"deadlines_s", "tries", "tilts", "max_candidates", "priority", "rescan", "max_picks",
        "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
-       "tilted_when_none_pickable", "overview_surface", "save_failures", "speeds", "autostart"});
+       "tilted_when_none_pickable", "overview_surface", "parts_left_points", "save_failures",
+       "speeds", "autostart"});
   if (const auto v = top.optional("deadlines_s")) {
     const auto m = v->as_map({"move", "overview", "pose", "grasp", "state"});
     s.move_deadline = m.get("move", s.move_deadline, 0.01, 3600);
@@ -93,6 +97,8 @@ Settings load_settings(const std::string& path) {
   }
   s.tilted_when_none_pickable = top.get("tilted_when_none_pickable", s.tilted_when_none_pickable);
   s.overview_surface = top.get("overview_surface", s.overview_surface);
+  s.parts_left_points =
+      static_cast<int>(top.get("parts_left_points", std::int64_t{s.parts_left_points}, 0, 1000000));
   s.save_failures = top.get("save_failures", s.save_failures);
   if (const auto v = top.optional("speeds")) {
     const auto m = v->as_map({"travel", "pick"});

@@ -60,6 +60,10 @@ struct Settings {
   // Overviews with both images: the detector sends the bin's surface the pair shows, which the
   // planner keeps out of where the fine view's ~100 mm stereo overlap does not reach.
   bool overview_surface = true;
+  // An overview without candidates whose surface has this many points standing over 20 mm on
+  // the floor ends the run "parts left, none detected", not "bin empty" (0: never). The empty
+  // reference bin shows none; one hub lying flat about 290.
+  int parts_left_points = 40;
   bool save_failures = true;  // frames and results of failed attempts under failures/
   double travel_speed = 0.5;  // [m/s] moves to the overview and fine-search views
   double pick_speed = 0;      // [m/s] cap of the plan's waypoints; 0: the planner's speeds

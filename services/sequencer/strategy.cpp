@@ -15,6 +15,17 @@ constexpr double kRetryDelay = 0.5;
 // From a restarted peer's "ready" to the courtesy resend [s]: time for its readers to match.
 constexpr double kPeerSettleTime = 0.3;
 constexpr int kCourtesyResends = 3;  // at 0.3, 0.9 and 2.1 s
+// How high `p` stands above the bin floor, if more than `min_height` and `wall_margin` inside
+// the walls.
+std::optional<double> standing_height(const msg::Vector3& p, const sim::Bin& bin, double min_height,
+                                      double wall_margin) {
+  const Eigen::Vector3d q = bin.pose.inverse() * Eigen::Vector3d(p.x, p.y, p.z);
+  if (!q.allFinite() || std::abs(q.x()) > bin.inner_size_x / 2 - wall_margin ||
+      std::abs(q.y()) > bin.inner_size_y / 2 - wall_margin || q.z() <= min_height) {
+    return std::nullopt;
+  }
+  return q.z();
+}
 
 std::string fixed(double value, int digits) {
   std::ostringstream s;
@@ -569,8 +580,16 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   if (c.items.empty()) {
     event(out, "candidates", "none", overview_id_);
     if (look_again(out, now)) return out;
+    const Standing left = standing_on_floor(c.surface, geometry_.bin);
     if (!unpickable_.empty()) {
       end_run(out, now, "none_pickable", "parts left, none pickable: " + unpickable_);
+    } else if (settings_.parts_left_points > 0 && left.points >= settings_.parts_left_points) {
+      // The detector names no part, yet something stands on the floor: a part on edge, one
+      // steeper than the patterns follow, or no part this cell knows. Not an empty bin.
+      end_run(out, now, "none_pickable",
+              "parts left, none detected: " + std::to_string(left.points) +
+                  " points of the overview's surface up to " + fixed(left.max_height * 1e3, 0) +
+                  " mm above the floor");
     } else {
       end_run(out, now, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
     }
@@ -597,6 +616,18 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
         overview_id_);
   next_candidate(out, now);
   return out;
+}
+
+Standing standing_on_floor(const std::vector<msg::Vector3>& surface, const sim::Bin& bin,
+                           double min_height, double wall_margin) {
+  Standing s;
+  for (const auto& p : surface) {
+    if (const auto h = standing_height(p, bin, min_height, wall_margin)) {
+      ++s.points;
+      s.max_height = std::max(s.max_height, *h);
+    }
+  }
+  return s;
 }
 
 bool Strategy::look_again(Output& out, Now now) {

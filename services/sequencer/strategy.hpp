@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "binpick/msg/types.hpp"
+#include "binpick/sim/pile.hpp"
 #include "journal.hpp"
 #include "settings.hpp"
 
@@ -81,7 +82,18 @@ struct Geometry {
   // From the overview camera along its axis to the bin floor's centre [m]: the point a tilted
   // overview looks at.
   double overview_distance = 1.0;
+  sim::Bin bin;  // the cell file's
 };
+
+// What an overview's surface (Candidates.surface) shows standing on the bin floor: its points
+// more than `min_height` above the floor and `wall_margin` inside the walls (a wall's top
+// edge block-matches a little inwards).
+struct Standing {
+  int points = 0;
+  double max_height = 0;  // [m] above the floor
+};
+Standing standing_on_floor(const std::vector<msg::Vector3>& surface, const sim::Bin& bin,
+                           double min_height = 0.02, double wall_margin = 0.02);
 
 // The flange pose that puts the camera at `camera` (flange = camera x hand_eye^-1).
 Eigen::Isometry3d flange_for_camera(const Geometry& geometry, const Eigen::Isometry3d& camera);

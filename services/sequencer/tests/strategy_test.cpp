@@ -201,6 +201,35 @@ TEST(Strategy, HighestCandidateFirstUnlessPriorityIsScore) {
   }
 }
 
+// A part the detector never names but the overview's surface shows standing on the floor:
+// "parts left, none detected", not "bin empty". Without overview pairs the bin looks empty.
+TEST(Strategy, APartOnlyTheOverviewSurfaceShowsLeavesTheBinNotEmpty) {
+  for (const bool surface : {true, false}) {
+    FakeCell cell({{.id = 1, .score = 0.9}, {.id = 2, .height = 0.06, .undetected = true}});
+    Settings s;
+    s.overview_surface = surface;
+    Harness h(s);
+    h.start(cell);
+    h.run(cell);
+    EXPECT_EQ(cell.placed, std::vector<std::uint32_t>{1});
+    if (surface) {
+      EXPECT_TRUE(h.saw("none_pickable"));
+      EXPECT_EQ(h.strategy.end_reason(),
+                "parts left, none detected: 50 points of the overview's surface up to 60 mm "
+                "above the floor");
+    } else {
+      EXPECT_EQ(h.strategy.end_reason(), "bin empty (1 picked)");
+    }
+  }
+  // Points on the floor or at the walls are no part.
+  sim::Bin bin;
+  const std::vector<msg::Vector3> floor_and_walls = {
+      {0, 0, 0.005}, {0.245, 0, 0.15}, {0, -0.185, 0.1}, {0.1, 0.1, 0.03}};
+  const auto standing = standing_on_floor(floor_and_walls, bin);
+  EXPECT_EQ(standing.points, 1);
+  EXPECT_DOUBLE_EQ(standing.max_height, 0.03);
+}
+
 TEST(Strategy, EmptiesATwoPartBinAndSaysBinEmpty) {
   FakeCell cell({{.id = 1, .score = 0.8}, {.id = 2, .score = 0.95}});
   Harness h;
