@@ -64,8 +64,9 @@ verbs:
   cell prepare      the preparatory stage in the simulated cell, with the robot and the
                     camera as a user has them: starts binpick-sim, the robot gateway and the
                     camera; calibration stations over a chessboard, stereo and hand-eye
-                    calibration; then per part the reference part alone in the bin: its
-                    overview and fine models, reference pose and taught grasps; writes
+                    calibration; then per part the reference part alone in the bin: the
+                    camera's exposure on it, its overview and fine models, reference pose
+                    and taught grasps; writes
                     them to the cell data folder (never reads the simulation's truth)
 
   cell run          the whole cell, every service its own supervised process (and binpick-sim
@@ -166,8 +167,9 @@ options of cell prepare:
   --config FILE     the cell (default config/cell.yaml of this installation)
   --data DIR        the cell data folder to write (default: the cell file's data_folder):
                     calibration/stereo.yaml, hand_eye.yaml, captures/ (every station's pair
-                    and flange pose, for binpick calibrate), parts/NAME/registration.yaml
-                    and the models it names
+                    and flange pose, for binpick calibrate), camera.yaml (the exposure at
+                    which no registered part's faces clip, measured at each part's fine
+                    view), parts/NAME/registration.yaml and the models it names
   --parts NAME,...  the parts to register, config/parts/NAME.yaml (default wheel_hub)
   --no-parts        calibrate only
   --no-calibration  register only, with the data folder's calibration
