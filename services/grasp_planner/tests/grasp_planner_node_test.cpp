@@ -565,34 +565,31 @@ TEST(GraspPlannerNode, SurfaceOfTheOverviewAndEveryFineViewSinceIsAnObstacle) {
   }
   EXPECT_TRUE(blocked.reason.starts_with("collision_surface: ")) << blocked.reason;
   EXPECT_NE(blocked.reason.find("touches the measured surface"), std::string::npos);
+  // Overview `overview_id` (with `surface`) until the hub's plan is `done` (Candidates may race
+  // the estimates).
+  const auto plan_after = [&](std::uint64_t overview_id, const std::vector<msg::Vector3>& surface,
+                              bool (*done)(const msg::GraspPlan&)) {
+    msg::GraspPlan plan;
+    for (auto deadline = Clock::now() + 10s; !done(plan) && Clock::now() < deadline;) {
+      cell.overview({candidate(1, {0.65, 0, 0}, 0)}, overview_id, surface);
+      std::this_thread::sleep_for(20ms);
+      plan = cell.plan(estimate(id++, flat_hub, 1));
+    }
+    return plan;
+  };
+  const auto planned = [](const msg::GraspPlan& p) { return p.status == msg::Status::ok; };
+  const auto refused = [](const msg::GraspPlan& p) {
+    return p.reason.find("collision_surface") != std::string::npos;
+  };
   // A new overview: the pile may have changed, the old views' surface is gone.
-  msg::GraspPlan after;
-  for (auto deadline = Clock::now() + 10s;
-       after.status != msg::Status::ok && Clock::now() < deadline;) {
-    cell.overview({candidate(1, {0.65, 0, 0}, 0)}, 2);
-    std::this_thread::sleep_for(20ms);
-    after = cell.plan(estimate(id++, flat_hub, 1));
-  }
+  const auto after = plan_after(2, {}, planned);
   EXPECT_EQ(after.status, msg::Status::ok) << after.reason;
 
   // The overview's own surface (Candidates.surface) is an obstacle too, until the next one.
   cover.push_back({0, std::nan(""), 0});
-  msg::GraspPlan under_overview;
-  for (auto deadline = Clock::now() + 10s;
-       under_overview.reason.find("collision_surface") == std::string::npos &&
-       Clock::now() < deadline;) {
-    cell.overview({candidate(1, {0.65, 0, 0}, 0)}, 3, cover);
-    std::this_thread::sleep_for(20ms);
-    under_overview = cell.plan(estimate(id++, flat_hub, 1));
-  }
+  const auto under_overview = plan_after(3, cover, refused);
   EXPECT_TRUE(under_overview.reason.starts_with("collision_surface: ")) << under_overview.reason;
-  msg::GraspPlan clear;
-  for (auto deadline = Clock::now() + 10s;
-       clear.status != msg::Status::ok && Clock::now() < deadline;) {
-    cell.overview({candidate(1, {0.65, 0, 0}, 0)}, 4);
-    std::this_thread::sleep_for(20ms);
-    clear = cell.plan(estimate(id++, flat_hub, 1));
-  }
+  const auto clear = plan_after(4, {}, planned);
   EXPECT_EQ(clear.status, msg::Status::ok) << clear.reason;
 }
 
