@@ -24,11 +24,9 @@ class Backend {
  public:
   virtual ~Backend() = default;
   // `flange`: the flange pose in the base frame at the capture instant, from RobotState (the
-  // simulator renders there; real cameras ignore it). `seed` varies what a real sensor varies
-  // from shot to shot (the twin's noise); the same seed gives the same images. `exposure` is a
-  // multiple of the camera's base exposure.
-  virtual Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
-                         double exposure) = 0;
+  // simulator renders there; real cameras ignore it). `exposure` is a multiple of the
+  // camera's base exposure.
+  virtual Images capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) = 0;
 };
 
 }  // namespace binpick::camera

@@ -123,8 +123,7 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
   const bool stereo = request.purpose != msg::CapturePurpose::overview || request.with_right;
   try {
     const double exposure = request.exposure > 0 ? request.exposure : settings_.exposure;
-    const auto images = backend_->capture(geometry::from_msg(frame.flange_pose), stereo,
-                                          request.header.request_id, exposure);
+    const auto images = backend_->capture(geometry::from_msg(frame.flange_pose), stereo, exposure);
     frame.left = to_image(images.left);
     frame.right = to_image(images.right);
   } catch (const CaptureError& e) {

@@ -33,7 +33,7 @@ std::vector<StereoFiles> find_stereo_pairs(const std::string& folder) {
 FilesBackend::FilesBackend(std::vector<StereoFiles> pairs) : pairs_(std::move(pairs)) {}
 
 // A recording's exposure is the one it was recorded with.
-Images FilesBackend::capture(const Eigen::Isometry3d&, bool stereo, std::uint64_t, double) {
+Images FilesBackend::capture(const Eigen::Isometry3d&, bool stereo, double) {
   const auto& pair = pairs_[next_];
   next_ = (next_ + 1) % pairs_.size();
   Images out;

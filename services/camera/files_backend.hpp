@@ -22,8 +22,7 @@ std::vector<StereoFiles> find_stereo_pairs(const std::string& folder);
 class FilesBackend : public Backend {
  public:
   explicit FilesBackend(std::vector<StereoFiles> pairs);
-  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
-                 double exposure) override;
+  Images capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) override;
 
  private:
   std::vector<StereoFiles> pairs_;

@@ -32,8 +32,40 @@ const sim::PartModel& SimBackend::model(const std::string& part) {
   }
 }
 
-Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
-                           double exposure) {
+namespace {
+
+// FNV-1a over the bytes of a whole number ...
+void mix_bytes(std::uint64_t& hash, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i, v >>= 8) hash = (hash ^ (v & 0xff)) * 0x100000001b3ULL;
+}
+
+// ... and of a value rounded to a micrometre (or a millionth of a unit quaternion).
+void mix(std::uint64_t& hash, double value) {
+  mix_bytes(hash, static_cast<std::uint64_t>(std::llround(value * 1e6)));
+}
+
+void mix(std::uint64_t& hash, const Eigen::Isometry3d& pose) {
+  for (int i = 0; i < 3; ++i) mix(hash, pose.translation()(i));
+  const Eigen::Quaterniond q(pose.linear());
+  for (const double c : q.coeffs()) mix(hash, c);
+}
+
+}  // namespace
+
+std::uint64_t SimBackend::shot_seed(const msg::sim::World& world, const Eigen::Isometry3d& flange) {
+  std::uint64_t scene = 0xcbf29ce484222325ULL;
+  mix_bytes(scene, cell_.sim.seed);
+  mix(scene, flange);
+  for (const auto& p : world.parts) {
+    mix_bytes(scene, p.id);
+    mix(scene, geometry::from_msg(p.pose));
+  }
+  std::uint64_t seed = scene;
+  mix_bytes(seed, shots_[scene]++);
+  return seed;
+}
+
+Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) {
   std::optional<msg::sim::World> world;
   {
     // Right after start-up discovery may still be under way: the sim's (transient-local)
@@ -64,7 +96,7 @@ Images SimBackend::capture(const Eigen::Isometry3d& flange, bool stereo, std::ui
   try {
     auto pair =
         scene_.render_stereo(*renderer_, rig_, flange, meshes, look ? look->part.look : sim::Look{},
-                             seed, boards, stereo, exposure);
+                             shot_seed(*world, flange), boards, stereo, exposure);
     Images out;
     out.left = std::move(pair.left);
     out.right = std::move(pair.right);

@@ -24,16 +24,19 @@ namespace binpick::camera {
 class SimBackend : public Backend {
  public:
   SimBackend(bus::Participant& participant, const cell::CellConfig& cell);
-  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
-                 double exposure) override;
+  Images capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) override;
 
  private:
   const sim::PartModel& model(const std::string& part);
+  // The twin's sensor noise for a shot: the same view of the same pile gives the same images
+  // in every run (eval bins repeat), and each repeat of that shot within a run new noise.
+  std::uint64_t shot_seed(const msg::sim::World& world, const Eigen::Isometry3d& flange);
 
   cell::CellConfig cell_;
   geometry::StereoRig rig_;  // the true one
   render::CellScene scene_;
   std::map<std::string, sim::PartModel> models_;
+  std::map<std::uint64_t, std::uint64_t> shots_;  // shots taken of a scene, by its hash
   // Made on the capturing thread: an OSMesa context is current on the thread that renders.
   std::unique_ptr<render::Renderer> renderer_;
 

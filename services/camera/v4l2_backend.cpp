@@ -50,7 +50,7 @@ void V4l2Backend::set_exposure(double exposure) {
   exposure_ = exposure;
 }
 
-Images V4l2Backend::capture(const Eigen::Isometry3d&, bool stereo, std::uint64_t, double exposure) {
+Images V4l2Backend::capture(const Eigen::Isometry3d&, bool stereo, double exposure) {
   set_exposure(exposure);
   // Both grabs first, then both retrieves: the two exposures as close in time as V4L2 allows.
   const bool two = !settings_.right.empty() && stereo;

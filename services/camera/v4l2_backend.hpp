@@ -21,8 +21,7 @@ class V4l2Backend : public Backend {
  public:
   // Opens the devices; throws std::runtime_error naming the one that cannot be opened.
   explicit V4l2Backend(const V4l2Settings& settings);
-  Images capture(const Eigen::Isometry3d& flange, bool stereo, std::uint64_t seed,
-                 double exposure) override;
+  Images capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) override;
 
  private:
   void set_exposure(double exposure);

@@ -30,7 +30,8 @@ if(BINPICK_TESTS)
   # The whole preparatory stage on the simulated cell: binpick starts this flavour's sim,
   # gateway and camera itself.
   binpick_add_test(cell_prepare_test SOURCES tests/cell_prepare_test.cpp
-    LIBS binpick_test_support binpick_cell binpick_calib binpick_sim_world nlohmann_json::nlohmann_json
+    LIBS binpick_test_support binpick_cell binpick_calib binpick_pose binpick_sim_world
+      nlohmann_json::nlohmann_json
     LABELS integration DOMAINS 1 TIMEOUT 300)
   # binpick eval accuracy, a short run on the folder tests/e2e's fixture prepares.
   binpick_add_test(eval_accuracy_test SOURCES tests/eval_accuracy_test.cpp

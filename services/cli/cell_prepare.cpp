@@ -604,21 +604,38 @@ double settle_exposure(CellClient& client, const std::string& part) {
   throw PrepareError(part + ": no exposure settled in " + std::to_string(kMaxViews) + " views");
 }
 
-json register_part(CellClient& client, const cell::CellConfig& cell, const Options& o,
-                   const cell::CellData& data, const std::filesystem::path& work_dir,
-                   const std::string& name) {
-  const auto start = Clock::now();
-  const auto part =
-      sim::make_part_model(sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
+// The models of one face of the part as it lies in the reference scene, and its pose.
+struct FaceRegistration {
+  double exposure = 0;
+  pose::FineRegistration fine;  // the first fine model, the part's measured pose
+  json fine_files = json::array();
+  json overview_files = json::array();
+};
+
+// Registers the face of the part that looks up in binpick-sim's reference scene `scene`: the
+// part found in the overview, its exposure (or `exposure` when given), its pose measured in
+// a fine view, fine models from that view and two tilted ones (paper Fig. 7), and overview
+// models (two contrast thresholds, and a view with the part off the image centre: the
+// overview sees parts all over the bin, in perspective). The models are saved and appended
+// to `registration`; their files are numbered on from those already there.
+FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell, const Options& o,
+                               const cell::CellData& data, const std::filesystem::path& work_dir,
+                               const sim::PartModel& part, sim::Face face,
+                               std::optional<double> exposure,
+                               cell::PartRegistration& registration) {
+  const std::string& name = part.part.name;
+  const bool top = face == sim::Face::top;
+  const std::string scene_name = top ? "reference" : "reference-upside-down";
+  const std::string prefix = top ? "" : "upside-down-";
   const auto rig = pose::load_rig(data);
   const Eigen::Isometry3d flange_to_left = rig.left_in_flange.inverse();
   double height = 0;
   for (const auto& v : part.mesh.vertices) height = std::max(height, v.z());
 
-  std::cout << "registration of " << name << ": binpick-sim --scene reference --part " << name
-            << std::endl;
-  const Scene scene(client, o, work_dir / ("reference-" + name),
-                    {"--scene", "reference", "--part", name});
+  std::cout << "registration of " << name << (top ? "" : " upside down") << ": binpick-sim --scene "
+            << scene_name << " --part " << name << std::endl;
+  const Scene scene(client, o, work_dir / (scene_name + "-" + name),
+                    {"--scene", scene_name, "--part", name});
 
   // The overview, through the calibrated hand-eye transform; at the base exposure, which
   // finds the part's outline well enough.
@@ -632,81 +649,119 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
   std::cout << "  part found in the overview near x " << std::setprecision(4) << rough->x() * 1e3
             << " y " << rough->y() * 1e3 << " mm" << std::endl;
 
-  // The fine view: the exposure, the reference pose and the first fine model.
+  // The fine view: the exposure, the part's pose and the first fine model.
+  FaceRegistration out;
+  pose::RegistrationOptions options;
+  options.face = face;
+  const auto file = [&](const char* kind, std::size_t index) {
+    return std::string(kind) + "_" + std::to_string(index) + ".yml";
+  };
   const double fine = cell.poses.fine_distance;
   client.move(fine_camera(cell, rig, *rough, fine) * flange_to_left,
               "the fine view above the part");
-  const double exposure = settle_exposure(client, name);
-  const auto fine_view =
-      stereo_view(client.capture(msg::CapturePurpose::registration, exposure), captures, "fine-0");
-  auto registered =
-      pose::register_fine_view(fine_view, rig, part, cell.bin.pose, *rough, "fine_0.yml");
-  if (!registered.ok)
-    throw PrepareError(name + ": reference registration failed: " + registered.reason);
-  cell::PartRegistration registration;
-  registration.part = name;
-  registration.reference_pose = registered.reference_pose;
-  registration.reference_flange = registered.reference_flange;
-  save_model(data, name, registered);
-  registration.fine_models.push_back(registered.registered);
-  const Eigen::Vector3d origin = registered.reference_pose.translation();
-  std::cout << "  reference pose: (" << (origin * 1e3).transpose() << ") mm, "
-            << registered.object.features_used.size() << " features, reprojection "
-            << registered.object.rms_reprojection_px << " px" << std::endl;
+  out.exposure = exposure ? *exposure : settle_exposure(client, name);
+  const auto fine_view = stereo_view(
+      client.capture(msg::CapturePurpose::registration, out.exposure), captures, prefix + "fine-0");
+  out.fine = pose::register_fine_view(fine_view, rig, part, cell.bin.pose, *rough,
+                                      file("fine", registration.fine_models.size()), options);
+  if (!out.fine.ok) {
+    throw PrepareError(name + ": reference registration" + (top ? "" : " upside down") +
+                       " failed: " + out.fine.reason);
+  }
+  save_model(data, name, out.fine);
+  registration.fine_models.push_back(out.fine.registered);
+  out.fine_files.push_back(out.fine.registered.file);
+  const Eigen::Isometry3d laid = out.fine.reference_pose;
+  const Eigen::Vector3d origin = laid.translation();
+  std::cout << "  " << (top ? "reference pose" : "pose") << ": (" << (origin * 1e3).transpose()
+            << ") mm, " << out.fine.object.features_used.size() << " features, reprojection "
+            << out.fine.object.rms_reprojection_px << " px" << std::endl;
 
-  // More fine models from slightly tilted views of the unmoved part (paper Fig. 7).
-  json fine_models = json::array({registered.registered.file});
   for (const auto& [tilt, azimuth] : {std::pair{8.0, 0.0}, {8.0, 90.0}}) {
-    const std::string file = "fine_" + std::to_string(fine_models.size()) + ".yml";
+    const std::string f = file("fine", registration.fine_models.size());
     client.move(fine_camera(cell, rig, origin, fine, tilt, azimuth) * flange_to_left,
                 "a tilted fine view");
-    const auto view = stereo_view(client.capture(msg::CapturePurpose::registration, exposure),
-                                  captures, "fine-" + std::to_string(fine_models.size()));
-    const auto trained = pose::train_fine_model(view, rig, part, registered.reference_pose, file);
+    const auto view =
+        stereo_view(client.capture(msg::CapturePurpose::registration, out.exposure), captures,
+                    prefix + "fine-" + std::to_string(out.fine_files.size()));
+    const auto trained = pose::train_fine_model(view, rig, part, laid, f, options);
     if (!trained.ok) {
-      std::cout << "  " << file << " (tilted " << tilt << " deg) not trained: " << trained.reason
+      std::cout << "  " << f << " (tilted " << tilt << " deg) not trained: " << trained.reason
                 << std::endl;
       continue;
     }
     save_model(data, name, trained);
     registration.fine_models.push_back(trained.registered);
-    fine_models.push_back(file);
+    out.fine_files.push_back(f);
   }
 
-  // Overview models: the overview image at two contrast thresholds, and a view with the part
-  // off the image centre (the overview sees parts all over the bin, in perspective).
-  json overview_models = json::array();
   auto add_overview = [&](const cv::Mat& image, const Eigen::Isometry3d& flange,
-                          const pose::RegistrationOptions& options) {
-    const std::string file = "overview_" + std::to_string(overview_models.size()) + ".yml";
-    const auto m = pose::register_overview_model(image, rig, flange, part,
-                                                 registered.reference_pose, file, options);
-    if (!m.ok) throw PrepareError(name + ": overview model " + file + ": " + m.reason);
+                          const pose::RegistrationOptions& overview_options) {
+    const std::string f = file("overview", registration.overview_models.size());
+    const auto m =
+        pose::register_overview_model(image, rig, flange, part, laid, f, overview_options);
+    if (!m.ok) throw PrepareError(name + ": overview model " + f + ": " + m.reason);
     save_model(data, name, m);
     registration.overview_models.push_back(m.registered);
-    overview_models.push_back(file);
+    out.overview_files.push_back(f);
     return m;
   };
   client.move(cell::overview_camera_pose(cell) * flange_to_left, "the overview pose");
-  const auto overview = client.capture(msg::CapturePurpose::overview, exposure);
+  const auto overview = client.capture(msg::CapturePurpose::overview, out.exposure);
   const cv::Mat overview_left = grey(overview.left);
-  cv::imwrite((captures / "overview-left.png").string(), overview_left);
+  cv::imwrite((captures / (prefix + "overview-left.png")).string(), overview_left);
   const Eigen::Isometry3d overview_flange = geometry::from_msg(overview.flange_pose);
-  const auto first = add_overview(overview_left, overview_flange, {});
-  pose::RegistrationOptions low_contrast;
+  const auto first = add_overview(overview_left, overview_flange, options);
+  auto low_contrast = options;
   low_contrast.model.contrast = first.model.contrast * 0.6;
   add_overview(overview_left, overview_flange, low_contrast);
   Eigen::Isometry3d aside = cell::overview_camera_pose(cell);
   aside.translation() += cell.bin.pose.linear() * Eigen::Vector3d(0.15, 0.1, 0);
   client.move(aside * flange_to_left, "an overview pose aside");
-  const auto aside_frame = client.capture(msg::CapturePurpose::overview, exposure);
+  const auto aside_frame = client.capture(msg::CapturePurpose::overview, out.exposure);
   const cv::Mat aside_left = grey(aside_frame.left);
-  cv::imwrite((captures / "overview-aside-left.png").string(), aside_left);
-  add_overview(aside_left, geometry::from_msg(aside_frame.flange_pose), {});
+  cv::imwrite((captures / (prefix + "overview-aside-left.png")).string(), aside_left);
+  add_overview(aside_left, geometry::from_msg(aside_frame.flange_pose), options);
+  return out;
+}
+
+// The part's registration: its top face lying as taught (the reference pose, the exposure),
+// then, when its file declares bottom-face features, the part turned over (models only: a
+// part lying upside down in the pile shows that face to the detector and the fine search).
+json register_part(CellClient& client, const cell::CellConfig& cell, const Options& o,
+                   const cell::CellData& data, const std::filesystem::path& work_dir,
+                   const std::string& name) {
+  const auto start = Clock::now();
+  const auto part =
+      sim::make_part_model(sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
+  cell::PartRegistration registration;
+  registration.part = name;
+  const auto top =
+      register_face(client, cell, o, data, work_dir, part, sim::Face::top, {}, registration);
+  registration.reference_pose = top.fine.reference_pose;
+  registration.reference_flange = top.fine.reference_flange;
+  json report = {{"part", name},
+                 {"exposure", top.exposure},
+                 {"reference_pose", pose_json(top.fine.reference_pose)},
+                 {"features_used", top.fine.object.features_used},
+                 {"reprojection_rms_px", top.fine.object.rms_reprojection_px},
+                 {"overview_models", top.overview_files},
+                 {"fine_models", top.fine_files}};
+  const bool has_bottom = std::any_of(part.part.features.begin(), part.part.features.end(),
+                                      [](const sim::Feature& f) { return f.normal.z() < -0.999; });
+  if (has_bottom) {
+    const auto bottom = register_face(client, cell, o, data, work_dir, part, sim::Face::bottom,
+                                      top.exposure, registration);
+    report["upside_down"] = {{"pose", pose_json(bottom.fine.reference_pose)},
+                             {"features_used", bottom.fine.object.features_used},
+                             {"reprojection_rms_px", bottom.fine.object.rms_reprojection_px},
+                             {"overview_models", bottom.overview_files},
+                             {"fine_models", bottom.fine_files}};
+  }
 
   for (const auto& g : part.part.grasps) {
     registration.grasps.push_back({.id = g.id,
-                                   .tool_in_base = registered.reference_pose * g.pose,
+                                   .tool_in_base = registration.reference_pose * g.pose,
                                    .opening = g.opening,
                                    .symmetry_order = g.rotational_symmetry});
   }
@@ -715,15 +770,9 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
             << registration.fine_models.size() << " fine models, " << registration.grasps.size()
             << " taught grasps: wrote " << data.registration_file(name).string() << " ("
             << seconds_since(start) << ")" << std::endl;
-  return {{"part", name},
-          {"exposure", exposure},
-          {"reference_pose", pose_json(registered.reference_pose)},
-          {"features_used", registered.object.features_used},
-          {"reprojection_rms_px", registered.object.rms_reprojection_px},
-          {"overview_models", overview_models},
-          {"fine_models", fine_models},
-          {"grasps", registration.grasps.size()},
-          {"seconds", std::chrono::duration<double>(Clock::now() - start).count()}};
+  report["grasps"] = registration.grasps.size();
+  report["seconds"] = std::chrono::duration<double>(Clock::now() - start).count();
+  return report;
 }
 
 Options parse(config::ArgReader& args) {

@@ -148,10 +148,30 @@ std::string reason_name(const std::string& reason) {
   return reason.substr(0, end);
 }
 
+// Each part of the world: id, the tilt of its z axis from the base's (0: lying as taught,
+// 180: upside down), the height of its origin and its pose.
+nlohmann::json left_parts(const msg::sim::World& world) {
+  nlohmann::json left = nlohmann::json::array();
+  for (const auto& p : world.parts) {
+    const Eigen::Isometry3d pose = geometry::from_msg(p.pose);
+    const double tilt = std::acos(std::clamp(pose.linear()(2, 2), -1.0, 1.0));
+    const Eigen::Quaterniond q(pose.linear());
+    left.push_back(
+        {{"id", p.id},
+         {"tilt_deg", tilt * rad_to_deg},
+         {"z_mm", pose.translation().z() * 1e3},
+         {"position_m", {pose.translation().x(), pose.translation().y(), pose.translation().z()}},
+         {"orientation_xyzw", {q.x(), q.y(), q.z(), q.w()}}});
+  }
+  return left;
+}
+
 struct Summary {
   int parts = 0;
   int picked = 0;
   int left_in_bin = -1;  // sim: parts still in the bin at the end
+  // sim: each part left, from the sim's truth (for diagnosis, never seen by the cell)
+  nlohmann::json left = nlohmann::json::array();
   std::map<std::string, int> not_pickable;
   int attempts = 0;
   std::map<std::string, int> failures;
@@ -209,6 +229,7 @@ void write_json(const std::string& path, const Summary& s) {
         {"grasp", median(s.grasp_ms)}}},
       {"cycle_s", {{"median", median(s.cycle_s)}}},
       {"left_in_bin", s.left_in_bin},
+      {"left", s.left},
       {"outcome", s.outcome},
       {"detail", s.detail},
       {"picks_lost", s.picks_lost},
@@ -515,7 +536,10 @@ int run(const CellRunOptions& o) {
   s.picks_lost = std::max(0, placed - s.picked);
   s.picks_duplicated = std::max(0, s.picked - placed) + seen.conflicting_records;
   if (injector.active()) s.faults = injector.report();
-  if (seen.last_world) s.left_in_bin = static_cast<int>(seen.last_world->parts.size());
+  if (seen.last_world) {
+    s.left_in_bin = static_cast<int>(seen.last_world->parts.size());
+    s.left = left_parts(*seen.last_world);
+  }
   s.outcome = seen.end ? seen.end->event : stop_cause;
   s.detail = seen.end ? seen.end->detail : stop_cause;
   if (s.outcome == "none_pickable") s.not_pickable = reason_counts(s.detail);
@@ -530,6 +554,14 @@ int run(const CellRunOptions& o) {
     std::cout << "; " << it->second << " more the detector did not find";
   }
   std::cout << "\n";
+  if (!s.left.empty()) {
+    std::cout << "left in the bin (sim's truth), part: tilt of its z from the base's, height:";
+    for (const auto& p : s.left) {
+      std::cout << " " << p.at("id").get<int>() << ": " << fixed(p.at("tilt_deg"), 0) << " deg "
+                << fixed(p.at("z_mm"), 0) << " mm;";
+    }
+    std::cout << "\n";
+  }
   std::cout << "picked " << s.picked << " of " << s.parts;
   if (s.left_in_bin >= 0) std::cout << " (" << s.left_in_bin << " left in the bin)";
   std::cout << ", " << s.attempts << " views, " << s.collisions << " collisions\n";

@@ -49,6 +49,7 @@ json totals(const std::vector<json>& bins) {
                          {"parts", b.at("parts")},
                          {"picked", b.at("picked")},
                          {"left_in_bin", b.at("left_in_bin")},
+                         {"left", b.at("left")},
                          {"not_pickable", b.at("not_pickable")},
                          {"collisions", b.at("collisions")},
                          {"outcome", b.at("outcome")},

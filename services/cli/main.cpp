@@ -66,8 +66,10 @@ verbs:
                     camera; calibration stations over a chessboard, stereo and hand-eye
                     calibration; then per part the reference part alone in the bin: the
                     camera's exposure on it, its overview and fine models, reference pose
-                    and taught grasps; writes
-                    them to the cell data folder (never reads the simulation's truth)
+                    and taught grasps, and, for a part whose file declares bottom-face
+                    features (the hub), the part turned over: models of that face, which
+                    the piles show as often; writes them to the cell data folder (never
+                    reads the simulation's truth)
 
   cell run          the whole cell, every service its own supervised process (and binpick-sim
                     when the cell's controller is the sim): empties the bin, prints a line

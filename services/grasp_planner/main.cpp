@@ -55,6 +55,8 @@ settings file (every key optional; defaults shown):
                                    # (collision_surface)
   surface_target_margin_mm: 6      #   but for its points this near the part to grasp
   surface_target_above_mm: 15      #   and this much more above its top (bright faces)
+  unseen_radius_mm: 10             # unmeasured space this near a measured point of something
+                                   # else is presumed occupied up to its height (0: off)
   clearance_mm: 3                  # every proxy grown by this against every obstacle
   approach_distance_mm: 100        # pre-grasp: back along the approach
   lift_clearance_mm: 50            # the held part's lowest point above the walls' top
@@ -85,7 +87,7 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
       {"parts", "others_from_candidates", "rough_margin_mm", "measured_surface",
-       "surface_target_margin_mm", "surface_target_above_mm", "clearance_mm",
+       "surface_target_margin_mm", "surface_target_above_mm", "unseen_radius_mm", "clearance_mm",
        "approach_distance_mm", "lift_clearance_mm", "max_tilt_deg", "steep_tilt_deg",
        "max_vertical_tilt_deg", "border_width_mm", "place", "speeds", "workspace", "max_reach_m",
        "gripper"});
@@ -105,6 +107,7 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
       top.get("surface_target_margin_mm", p.surface_target_margin / mm, 0.1, 100) * mm;
   p.surface_target_above =
       top.get("surface_target_above_mm", p.surface_target_above / mm, 0, 100) * mm;
+  p.unseen_radius = top.get("unseen_radius_mm", p.unseen_radius / mm, 0, 200) * mm;
   p.clearance = top.get("clearance_mm", p.clearance / mm, 0.1, 100) * mm;
   p.approach_distance = top.get("approach_distance_mm", p.approach_distance / mm, 1, 1000) * mm;
   p.lift_clearance = top.get("lift_clearance_mm", p.lift_clearance / mm, 1, 1000) * mm;

@@ -443,8 +443,12 @@ void Strategy::enter_fault(Output& out, const std::string& reason, Now now) {
   pending_.reset();
   mode_ = Mode::fault;
   end_reason_ = reason;
-  // The operator clears the cell; the pick is over. Nothing moves until ack and start.
-  if (pick_) close_pick(out, msg::Status::failed, "fault: " + reason, now);
+  // The operator clears the cell; the pick is over. Nothing moves until ack and start. A
+  // collision is the failure most worth its frames.
+  if (pick_) {
+    save_failure(out, "fault: " + reason);
+    close_pick(out, msg::Status::failed, "fault: " + reason, now);
+  }
   set_status(reason + " (nothing moves until ack)");
   event(out, "fault", reason);
 }

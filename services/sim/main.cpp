@@ -3,6 +3,7 @@
 // a pseudo-terminal) and sim/World on the bus until SIGINT or SIGTERM.
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -50,7 +51,8 @@ options (each overrides the settings file):
                                      turned by up to 10 deg (seeded by --seed)
                         reference    one --part lying flat on its bottom face within 30 mm
                                      of the floor's centre, at a seeded angle
-                      still scenes (calibration, reference) have no physics: a released
+                        reference-upside-down  the same part turned over, lying on its top
+                      still scenes (calibration, reference*) have no physics: a released
                       part leaves the world
   --target COLSxROWS  the calibration target's inner corners (default 11x8; COLS != ROWS)
   --target-square MM  its square size in millimetres (default 12: with its white frame the
@@ -72,7 +74,7 @@ options (each overrides the settings file):
   --version           the version
 
 settings file (SI units unless the key says otherwise):
-  scene: pile                                              # pile, calibration or reference
+  scene: pile                          # pile, calibration, reference, reference-upside-down
   target: {inner_corners: [11, 8], square_mm: 12}         # the calibration scene's board
   port: 30700
   time_scale: 1
@@ -91,7 +93,7 @@ settings file (SI units unless the key says otherwise):
 Start-up errors exit with status 2 and one line on stderr.
 )";
 
-enum class Scene { pile, calibration, reference };
+enum class Scene { pile, calibration, reference, reference_upside_down };
 
 struct Settings {
   Scene scene = Scene::pile;
@@ -123,7 +125,8 @@ void load_settings(const std::string& path, Settings& s) {
   const auto top = file.as_map({"scene", "target", "port", "time_scale", "seed", "error_model",
                                 "workspace", "limits", "home", "gripper", "link_timeout", "world"});
   if (const auto v = top.optional("scene")) {
-    s.scene = static_cast<Scene>(v->as_choice({"pile", "calibration", "reference"}));
+    s.scene = static_cast<Scene>(
+        v->as_choice({"pile", "calibration", "reference", "reference-upside-down"}));
   }
   if (const auto v = top.optional("target")) {
     const auto m = v->as_map({"inner_corners", "square_mm"});
@@ -206,8 +209,10 @@ Settings parse(const std::vector<std::string>& args) {
         s.scene = Scene::calibration;
       } else if (v == "reference") {
         s.scene = Scene::reference;
+      } else if (v == "reference-upside-down") {
+        s.scene = Scene::reference_upside_down;
       } else {
-        reader.fail("--scene: expected pile, calibration or reference");
+        reader.fail("--scene: expected pile, calibration, reference or reference-upside-down");
       }
     } else if (reader.is("--target")) {
       const auto& v = reader.value();
@@ -306,10 +311,16 @@ int main(int argc, char** argv) {
             settings.world);
         break;
       case Scene::reference:
+      case Scene::reference_upside_down: {
+        double height = 0;
+        for (const auto& v : model.mesh.vertices) height = std::max(height, v.z());
+        const auto up = settings.scene == Scene::reference ? binpick::sim::Face::top
+                                                           : binpick::sim::Face::bottom;
         world.emplace(std::move(model), cell.bin,
-                      std::vector{binpick::sim::place_reference_part(cell.bin, seed)}, std::nullopt,
-                      settings.world);
+                      std::vector{binpick::sim::place_reference_part(cell.bin, seed, up, height)},
+                      std::nullopt, settings.world);
         break;
+      }
     }
   } catch (const binpick::config::ConfigError& e) {
     std::cerr << e.what() << "\n";

@@ -51,8 +51,10 @@ struct CalibrationTarget {
 CalibrationTarget place_calibration_target(const Bin& bin, int inner_cols, int inner_rows,
                                            double square, std::uint64_t seed);
 // Where the reference scene puts its part: lying on its bottom face (part z up, the face the
-// features are taught on) within 30 mm of the floor's centre, turned by any angle (seeded).
-Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed);
+// features are taught on) within 30 mm of the floor's centre, turned by any angle (seeded);
+// with `up` bottom turned over onto its top, `part_height` (its highest z) the lift.
+Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed, Face up = Face::top,
+                                       double part_height = 0);
 
 struct WorldPart {
   int id = 0;

@@ -31,7 +31,9 @@ void emit_models(YAML::Emitter& out, const char* key, const std::vector<Register
       out << YAML::Key << "radius_px" << YAML::Value << f.radius_px;
       out << YAML::EndMap;
     }
-    out << YAML::EndSeq << YAML::EndMap;
+    out << YAML::EndSeq;
+    if (m.part_in_camera) calib::emit_pose(out, "part_in_camera", *m.part_in_camera);
+    out << YAML::EndMap;
   }
   out << YAML::EndSeq;
 }
@@ -39,7 +41,7 @@ void emit_models(YAML::Emitter& out, const char* key, const std::vector<Register
 std::vector<RegisteredModel> parse_models(const Value& list, const std::filesystem::path& folder) {
   std::vector<RegisteredModel> models;
   for (const auto& item : list.as_list()) {
-    const Map m = item.as_map({"file", "distance_m", "features"});
+    const Map m = item.as_map({"file", "distance_m", "features", "part_in_camera"});
     RegisteredModel model;
     const Value file = m.required("file");
     model.file = file.as_string();
@@ -59,6 +61,8 @@ std::vector<RegisteredModel> parse_models(const Value& list, const std::filesyst
         model.features.push_back(std::move(f));
       }
     }
+    if (const auto pose = m.optional("part_in_camera"))
+      model.part_in_camera = calib::parse_pose(*pose);
     models.push_back(std::move(model));
   }
   return models;

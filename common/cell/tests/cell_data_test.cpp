@@ -22,7 +22,9 @@ cell::PartRegistration sample_registration(const cell::CellData& data) {
       {.file = "fine_0.yml",
        .distance = 0.4531,
        .features = {{.id = "bore", .offset_px = {0.25, -1.5}, .radius_px = 98.7},
-                    {.id = "hole_0", .offset_px = {161.125, 3.0}, .radius_px = 23.2}}});
+                    {.id = "hole_0", .offset_px = {161.125, 3.0}, .radius_px = 23.2}},
+       .part_in_camera = Eigen::Isometry3d(Eigen::Translation3d(0.01, -0.02, 0.4531) *
+                                           Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitX()))});
   r.reference_pose.translate(Eigen::Vector3d(0.65, 0.01, 0.012));
   r.reference_pose.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
   r.reference_flange.translate(Eigen::Vector3d(0.7, 0, 0.6));
@@ -61,8 +63,12 @@ TEST(CellData, RegistrationRoundTrips) {
   EXPECT_EQ(read.fine_models[0].features[1].id, "hole_0");
   EXPECT_DOUBLE_EQ(read.fine_models[0].features[1].offset_px.x(), 161.125);
   EXPECT_DOUBLE_EQ(read.fine_models[0].features[0].radius_px, 98.7);
+  ASSERT_TRUE(read.fine_models[0].part_in_camera);
+  EXPECT_TRUE(
+      read.fine_models[0].part_in_camera->isApprox(*written.fine_models[0].part_in_camera, 1e-12));
   ASSERT_EQ(read.overview_models.size(), 1u);
   EXPECT_TRUE(read.overview_models[0].features.empty());
+  EXPECT_FALSE(read.overview_models[0].part_in_camera) << "optional: files before it have none";
   EXPECT_TRUE(read.reference_pose.isApprox(written.reference_pose, 1e-12));
   EXPECT_TRUE(read.reference_flange.isApprox(written.reference_flange, 1e-12));
   ASSERT_EQ(read.grasps.size(), 1u);

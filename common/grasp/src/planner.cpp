@@ -75,34 +75,136 @@ int stage(Refusal r) {
   return 0;
 }
 
-// The measured points that are not the part to grasp's: outside the box that bounds its
-// collision boxes (part frame), grown by `margin`. The bound, not the boxes: a block-matched
-// cell across the part's rim or bore mixes its depth with what lies below, and within the
-// part's own outline and height nothing else can lie.
-std::vector<Eigen::Vector3d> surface_of_others(const std::vector<Eigen::Vector3d>& surface,
-                                               const std::vector<Eigen::Vector3d>& corners,
-                                               const Eigen::Isometry3d& target_pose, double margin,
-                                               double above, const Eigen::Vector3d& up) {
+constexpr double kUnseenCell = 0.005;  // m, of presumed_unseen's grid
+
+// An axis-aligned box in the part frame.
+struct Bound {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (const Eigen::Vector3d& c : corners) {
-    lo = lo.cwiseMin(c);
-    hi = hi.cwiseMax(c);
+  Eigen::Vector3d hi = -Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+};
+
+// The bounds of the part's steps: its collision boxes grouped by the height range they span
+// (part frame; a hub: flange and boss; a rod: one), each group's corners bounded.
+std::vector<Bound> step_bounds(const std::vector<sim::Box>& boxes) {
+  std::vector<Bound> steps;
+  std::vector<std::pair<double, double>> ranges;
+  for (const sim::Box& b : boxes) {
+    Bound box;
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d sign(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
+      const Eigen::Vector3d corner = b.pose * b.half_extents.cwiseProduct(sign);
+      box.lo = box.lo.cwiseMin(corner);
+      box.hi = box.hi.cwiseMax(corner);
+    }
+    constexpr double kSameHeight = 1e-6;  // m
+    std::size_t k = 0;
+    while (k < ranges.size() && (std::abs(ranges[k].first - box.lo.z()) > kSameHeight ||
+                                 std::abs(ranges[k].second - box.hi.z()) > kSameHeight)) {
+      ++k;
+    }
+    if (k == ranges.size()) {
+      ranges.emplace_back(box.lo.z(), box.hi.z());
+      steps.emplace_back();
+    }
+    steps[k].lo = steps[k].lo.cwiseMin(box.lo);
+    steps[k].hi = steps[k].hi.cwiseMax(box.hi);
   }
-  lo.array() -= margin;
-  hi.array() += margin;
-  // The bound's top face (as the part lies, upright or not): where its highest corner is.
-  double top = -std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& c : corners) top = std::max(top, up.dot(target_pose * c));
+  return steps;
+}
+
+// The measured points that are not the part to grasp's: outside the bound of each of its
+// steps (step_bounds), grown by `margin`, and not within `above` over a step's top. A step's
+// bound, not its boxes: a block-matched cell across the part's rim or bore mixes its depth
+// with what lies below, and within one step's outline and height nothing else can lie. Not
+// the whole part's bound: a neighbour can reach in over a lower step (a hub standing beside a
+// flat one leans its boss over the flange), and the gripper must see it there.
+struct SplitSurface {
+  std::vector<Eigen::Vector3d> others;
+  std::vector<Eigen::Vector3d> own;
+};
+SplitSurface surface_of_others(const std::vector<Eigen::Vector3d>& surface,
+                               const std::vector<Bound>& steps,
+                               const Eigen::Isometry3d& target_pose, double margin, double above,
+                               const Eigen::Vector3d& up) {
+  // Each step's top (as the part lies, upright or not): where its highest corner is.
+  std::vector<double> tops;
+  for (const Bound& b : steps) {
+    double top = -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d corner(i & 1 ? b.hi.x() : b.lo.x(), i & 2 ? b.hi.y() : b.lo.y(),
+                                   i & 4 ? b.hi.z() : b.lo.z());
+      top = std::max(top, up.dot(target_pose * corner));
+    }
+    tops.push_back(top);
+  }
   const Eigen::Isometry3d to_part = target_pose.inverse();
   const Eigen::Vector3d up_in_part = to_part.linear() * up;
-  std::vector<Eigen::Vector3d> out;
-  out.reserve(surface.size());
+  SplitSurface out;
+  out.others.reserve(surface.size());
   for (const Eigen::Vector3d& p : surface) {
-    // Lowered onto the top by up to `above`, a point above the part falls inside its bound.
-    const double rise = std::clamp(up.dot(p) - top, 0.0, above);
-    const Eigen::Vector3d q = to_part * p - rise * up_in_part;
-    if (!((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all())) out.push_back(p);
+    bool own = false;
+    for (std::size_t k = 0; k < steps.size() && !own; ++k) {
+      // Lowered onto the step's top by up to `above`, a point above it falls inside its bound.
+      const double rise = std::clamp(up.dot(p) - tops[k], 0.0, above);
+      const Eigen::Vector3d q = to_part * p - rise * up_in_part;
+      own = (q.array() >= steps[k].lo.array() - margin).all() &&
+            (q.array() <= steps[k].hi.array() + margin).all();
+    }
+    (own ? out.own : out.others).push_back(p);
+  }
+  return out;
+}
+
+// Where the cameras saw nothing (no point, the part's own or another's, in a cell of `cell`
+// over the bin floor), next to a measured point of something else within `radius`: presumed
+// occupied up to the highest of those, one point per cell. A plain face seen edge-on, such
+// as the rim of a hub standing in the pile, gives the block matcher nothing to match, while
+// the faces beside it are measured.
+std::vector<Eigen::Vector3d> presumed_unseen(const SplitSurface& surface, const sim::Bin& bin,
+                                             double cell, double radius) {
+  std::vector<Eigen::Vector3d> out;
+  if (radius <= 0) return out;
+  const int nx = static_cast<int>(std::ceil(bin.inner_size_x / cell));
+  const int ny = static_cast<int>(std::ceil(bin.inner_size_y / cell));
+  constexpr double none = -std::numeric_limits<double>::infinity();
+  const auto cell_of = [nx](int i, int j) {
+    return static_cast<std::size_t>(j) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(i);
+  };
+  std::vector<double> height(cell_of(0, ny), none);
+  std::vector<char> seen(height.size(), 0);
+  const Eigen::Isometry3d to_bin = bin.pose.inverse();
+  const auto index = [&](const Eigen::Vector3d& p) -> std::optional<std::size_t> {
+    const Eigen::Vector3d q = to_bin * p;
+    const int i = static_cast<int>(std::floor((q.x() + bin.inner_size_x / 2) / cell));
+    const int j = static_cast<int>(std::floor((q.y() + bin.inner_size_y / 2) / cell));
+    if (i < 0 || j < 0 || i >= nx || j >= ny) return std::nullopt;
+    return cell_of(i, j);
+  };
+  for (const auto& p : surface.own) {
+    if (const auto k = index(p)) seen[*k] = 1;
+  }
+  for (const auto& p : surface.others) {
+    if (const auto k = index(p)) {
+      seen[*k] = 1;
+      height[*k] = std::max(height[*k], (to_bin * p).z());
+    }
+  }
+  const int r = static_cast<int>(std::ceil(radius / cell));
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      if (seen[cell_of(i, j)]) continue;
+      double h = none;
+      for (int b = std::max(0, j - r); b <= std::min(ny - 1, j + r); ++b) {
+        for (int a = std::max(0, i - r); a <= std::min(nx - 1, i + r); ++a) {
+          if ((a - i) * (a - i) + (b - j) * (b - j) <= r * r) {
+            h = std::max(h, height[cell_of(a, b)]);
+          }
+        }
+      }
+      if (h == none) continue;
+      out.push_back(bin.pose * Eigen::Vector3d((i + 0.5) * cell - bin.inner_size_x / 2,
+                                               (j + 0.5) * cell - bin.inner_size_y / 2, h));
+    }
   }
   return out;
 }
@@ -165,6 +267,7 @@ struct Planner::Model {
   std::shared_ptr<const sim::PartModel> part;
   std::shared_ptr<const collision::PartShape> shape;
   std::vector<Eigen::Vector3d> corners;  // of the collision boxes, part frame
+  std::vector<Bound> steps;              // step_bounds of the collision boxes
   double radius = 0;                     // of the corners about the part's origin
 };
 
@@ -207,6 +310,7 @@ Planner::Planner(const sim::Bin& bin, std::vector<std::shared_ptr<const sim::Par
     }
     auto model = std::make_unique<Model>();
     model->shape = std::make_shared<collision::PartShape>(m->collision_boxes);
+    model->steps = step_bounds(m->collision_boxes);
     for (const sim::Box& b : m->collision_boxes) {
       for (int i = 0; i < 8; ++i) {
         const Eigen::Vector3d sign(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
@@ -265,9 +369,12 @@ Plan Planner::plan(const Request& request) const {
   const collision::GripperModel& gripper = c.gripper;
   collision::Obstacles obstacles(bin_);
   obstacles.set_parts(placed);
-  obstacles.set_surface(surface_of_others(request.surface, model.corners, part_pose,
-                                          config_.surface_target_margin,
-                                          config_.surface_target_above, bin_.pose.linear().col(2)));
+  auto surface =
+      surface_of_others(request.surface, model.steps, part_pose, config_.surface_target_margin,
+                        config_.surface_target_above, bin_.pose.linear().col(2));
+  const auto unseen = presumed_unseen(surface, bin_, kUnseenCell, config_.unseen_radius);
+  surface.others.insert(surface.others.end(), unseen.begin(), unseen.end());
+  obstacles.set_surface(surface.others);
 
   const std::vector<collision::Proxy> monitor = collision::monitor_proxies(gripper);
   // Farthest proxy point from the flange origin: bounds how far any point moves for a turn.

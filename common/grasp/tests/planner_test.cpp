@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -40,6 +41,20 @@ Eigen::Isometry3d rx(double a) {
 }
 Eigen::Isometry3d at(double x, double y, double z) {
   return Eigen::Isometry3d(Eigen::Translation3d(x, y, z));
+}
+
+// A flat hub's own faces as the camera measures them, every 4 mm: its hub top (47 mm) and
+// flange top (12 mm) out to `max_rho` from its axis, where `keep` says.
+void add_hub_faces(std::vector<Eigen::Vector3d>& surface, const Eigen::Isometry3d& part,
+                   double max_rho, const std::function<bool(double x, double y)>& keep) {
+  for (double x = -0.064; x <= 0.064; x += 0.004) {
+    for (double y = -0.064; y <= 0.064; y += 0.004) {
+      const double rho = std::hypot(x, y);
+      if (rho > 0.0275 && rho < max_rho && keep(x, y)) {
+        surface.push_back(part * Eigen::Vector3d(x, y, rho < 0.035 ? 0.047 : 0.012));
+      }
+    }
+  }
 }
 
 // The other engineers' fixtures are the reference cell (config/cell.yaml) and the shipped parts.
@@ -375,14 +390,7 @@ TEST_F(PlannerTest, MeasuredSurfaceOverThePartIsRefusedButItsOwnIsNot) {
   r.part = "wheel_hub";
   r.pose = in_bin(at(0, 0, 0));
   const Eigen::Isometry3d part = geometry::from_msg(r.pose);
-  // The part's own flange top (12 mm) and hub top (47 mm), every 4 mm.
-  for (double x = -0.06; x <= 0.06; x += 0.004) {
-    for (double y = -0.06; y <= 0.06; y += 0.004) {
-      const double rho = std::hypot(x, y);
-      if (rho < 0.0275 || rho > 0.065) continue;
-      r.surface.push_back(part * Eigen::Vector3d(x, y, rho < 0.035 ? 0.047 : 0.012));
-    }
-  }
+  add_hub_faces(r.surface, part, 0.065, [](double, double) { return true; });
   const Plan own = planner().plan(r);
   ASSERT_TRUE(own.ok()) << own.reason;
   // A neighbour's flange leaning over the part, 28 mm above its hub top: its face, measured.
@@ -400,6 +408,58 @@ TEST_F(PlannerTest, MeasuredSurfaceOverThePartIsRefusedButItsOwnIsNot) {
       << covered.reason;
   r.surface.push_back({0, 0, std::nan("")});
   EXPECT_THROW(planner().plan(r), std::invalid_argument);
+}
+
+// A neighbour's boss leaning in over the flange beside the part's own hub, 40 mm up: inside
+// the bound of the whole part (47 mm high), yet no step of the part is there, so it is an
+// obstacle: the jaws on the hub's outside would go down through it, those inside the bore not.
+TEST_F(PlannerTest, WhatLeansOverTheFlangeBesideTheHubIsAnObstacle) {
+  Request r;
+  r.part = "wheel_hub";
+  r.pose = in_bin(at(0, 0, 0));
+  const Eigen::Isometry3d part = geometry::from_msg(r.pose);
+  // The part's own faces as the camera sees them, inside the neighbour's boss.
+  add_hub_faces(r.surface, part, 0.044, [](double, double) { return true; });
+  const Plan free = planner().plan(r);
+  ASSERT_TRUE(free.ok()) << free.reason;
+  for (double a = 0; a < 2 * pi; a += 2 * deg) {
+    for (const double rho : {0.046, 0.052, 0.058}) {
+      r.surface.push_back(part * Eigen::Vector3d(rho * std::cos(a), rho * std::sin(a), 0.040));
+    }
+  }
+  const Plan plan = planner().plan(r);
+  ASSERT_TRUE(plan.ok()) << plan.reason;
+  EXPECT_NE(plan.grasp_name, "hub_outside") << plan.reason;
+  bool outside_refused = false;
+  for (const auto& a : plan.attempts) {
+    if ((*hub_)->part.grasps[static_cast<std::size_t>(a.grasp)].id != "hub_outside") continue;
+    EXPECT_NE(a.refusal, Refusal::none);
+    outside_refused |= a.refusal == Refusal::collision_surface;
+  }
+  EXPECT_TRUE(outside_refused);
+}
+
+// The rim of a hub standing beside the part, a plain face seen edge-on, is not measured, while
+// its face a little farther off is: the space between is presumed occupied up to that face's
+// height within unseen_radius, and the gripper keeps out of it.
+TEST_F(PlannerTest, UnmeasuredSpaceNextToSomethingTallIsPresumedOccupied) {
+  Request r;
+  r.part = "wheel_hub";
+  r.pose = in_bin(at(0, 0, 0));
+  const Eigen::Isometry3d part = geometry::from_msg(r.pose);
+  // The part's own faces up to 20 mm beside its axis; the standing neighbour's face 120 mm
+  // up, a strip 34 to 38 mm beside the axis along y; nothing measured between.
+  add_hub_faces(r.surface, part, 0.065, [](double x, double) { return x < 0.020; });
+  for (double y = -0.08; y <= 0.08; y += 0.004) {
+    for (const double x : {0.034, 0.038}) r.surface.push_back(part * Eigen::Vector3d(x, y, 0.12));
+  }
+  PlannerConfig blind;
+  blind.unseen_radius = 0;
+  const Plan unguarded = planner(blind).plan(r);
+  ASSERT_TRUE(unguarded.ok()) << unguarded.reason;
+  const Plan plan = planner().plan(r);
+  ASSERT_FALSE(plan.ok()) << "planned " << plan.reason;
+  EXPECT_EQ(plan.refusal, Refusal::collision_surface) << plan.reason;
 }
 
 TEST_F(PlannerTest, BeyondTheArmsReachIsRefused) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <numeric>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -53,8 +54,8 @@ Eigen::Isometry3d match_pose(const vision::Match& match, const cell::RegisteredM
                              const Eigen::Isometry3d& taught_in_left,
                              const geometry::CameraModel& camera) {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() =
-      Eigen::AngleAxisd(match.angle_deg * kDeg, Eigen::Vector3d::UnitZ()) * taught_in_left.linear();
+  pose.linear() = Eigen::AngleAxisd(match.angle_deg * kDeg, Eigen::Vector3d::UnitZ()) *
+                  model.part_in_camera.value_or(taught_in_left).linear();
   const Eigen::Vector2d ray = vision::undistort_normalized(camera, {match.x_px, match.y_px});
   pose.translation() = Eigen::Vector3d(ray.x(), ray.y(), 1) * model.distance / match.scale;
   return pose;
@@ -161,6 +162,11 @@ std::vector<vision::ShapeModel> load_fine_models(const cell::CellData& data,
   return models;
 }
 
+sim::Face model_face(const cell::RegisteredModel& model) {
+  return model.part_in_camera && model.part_in_camera->linear()(2, 2) > 0 ? sim::Face::bottom
+                                                                          : sim::Face::top;
+}
+
 int feature_symmetry(const sim::Part& part) {
   const auto& fs = part.features;
   const bool all_on_axis = std::all_of(fs.begin(), fs.end(), [](const sim::Feature& f) {
@@ -209,7 +215,12 @@ PartPoseEstimator::PartPoseEstimator(sim::PartModel part, cell::PartRegistration
       }
     }
   }
-  for (const auto& m : models_) single_models_.push_back({m});
+  for (std::size_t i = 0; i < models_.size(); ++i) {
+    single_models_.push_back({models_[i]});
+    auto& group = face_models_[static_cast<std::size_t>(model_face(registration_.fine_models[i]))];
+    group.models.push_back(models_[i]);
+    group.index.push_back(i);
+  }
 }
 
 PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::StereoRig& rig,
@@ -245,13 +256,6 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
     out.reason = "the candidate hint projects outside the left image";
     return finish();
   }
-  double scale_min = 1e9, scale_max = 0;
-  for (const auto& m : registration_.fine_models) {
-    scale_min = std::min(scale_min, m.distance / hint_in_left.z());
-    scale_max = std::max(scale_max, m.distance / hint_in_left.z());
-  }
-  left_search.scale_min = scale_min * (1 - options_.depth_tolerance);
-  left_search.scale_max = scale_max * (1 + options_.depth_tolerance);
   if (options_.angle_window_deg > 0 && hint.angle) {
     left_search.angle_start_deg = *hint.angle / kDeg - options_.angle_window_deg / 2;
     left_search.angle_extent_deg = options_.angle_window_deg;
@@ -260,7 +264,38 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   left_search.max_tilt_deg = options_.max_tilt_deg;
   left_search.polarity = options_.polarity;
   left_search.num_matches = 1;
-  const auto left = matcher_.find(view.left, models_, left_search);
+  // The hinted face's models first (half the search), the other face's only without a match;
+  // without a hint all at once.
+  std::vector<std::pair<const std::vector<vision::ShapeModel>*, const std::vector<std::size_t>*>>
+      groups;
+  std::vector<std::size_t> all(models_.size());
+  std::iota(all.begin(), all.end(), std::size_t{0});
+  if (hint.face) {
+    const auto first = static_cast<std::size_t>(*hint.face);
+    for (const std::size_t g : {first, 1 - first}) {
+      if (!face_models_[g].models.empty()) {
+        groups.emplace_back(&face_models_[g].models, &face_models_[g].index);
+      }
+    }
+  } else {
+    groups.emplace_back(&models_, &all);
+  }
+  std::vector<vision::Match> left;
+  for (const auto& [models, index] : groups) {
+    double scale_min = 1e9, scale_max = 0;
+    for (const std::size_t i : *index) {
+      const double scale = registration_.fine_models[i].distance / hint_in_left.z();
+      scale_min = std::min(scale_min, scale);
+      scale_max = std::max(scale_max, scale);
+    }
+    left_search.scale_min = scale_min * (1 - options_.depth_tolerance);
+    left_search.scale_max = scale_max * (1 + options_.depth_tolerance);
+    left = matcher_.find(view.left, *models, left_search);
+    if (left.empty()) continue;
+    left.front().model_id =
+        static_cast<int>((*index)[static_cast<std::size_t>(left.front().model_id)]);
+    break;
+  }
   if (left.empty()) {
     out.reason = "part not found in left image";
     return finish();

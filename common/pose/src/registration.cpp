@@ -86,9 +86,14 @@ TrainedModel train(const cv::Mat& image, const geometry::CameraModel& camera,
   out.registered.file = model_file;
   out.features = detail::results(measured);
   cv::Mat mask;
-  const Eigen::Vector3d face = sim::taught_face_centre(part.part);
-  if (!face_region(part.mesh, camera, part_in_camera, face.z(), options.face_margin_px,
-                   image.size(), out.region, mask)) {
+  const Eigen::Vector3d face = sim::taught_face_centre(part.part, options.face);
+  // The region is found in the frame whose z the taught face looks along.
+  const Eigen::Isometry3d up =
+      options.face == sim::Face::top ? Eigen::Isometry3d::Identity() : sim::turned_over_about_x();
+  sim::Mesh mesh = part.mesh;
+  for (auto& v : mesh.vertices) v = up * v;
+  if (!face_region(mesh, camera, part_in_camera * up.inverse(), (up * face).z(),
+                   options.face_margin_px, image.size(), out.region, mask)) {
     out.reason = "the part's taught face is not in front of the camera or not in the image";
     return out;
   }
@@ -105,6 +110,7 @@ TrainedModel train(const cv::Mat& image, const geometry::CameraModel& camera,
   }
   out.mask = mask;
   out.registered.distance = part_in_camera.translation().z();
+  out.registered.part_in_camera = part_in_camera;
   for (const auto& m : measured) {
     if (!m.result.found_left) continue;
     out.registered.features.push_back({m.result.id, m.result.left_px - origin, m.left_radius_px});
@@ -155,7 +161,15 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
       symmetry == 0 ? 1 : static_cast<int>(std::ceil(range_deg / options.rotation_step_deg));
   const Eigen::Vector2d rough_on_floor =
       (floor_in_base.inverse() * rough_position_in_base).head<2>();
-  const Eigen::Vector2d centre = outline_centre(part.mesh);
+  // Upside down the part lies on its top: turned over about x, lifted by its height.
+  const bool upside_down = options.face == sim::Face::bottom;
+  double height = 0;
+  for (const auto& v : part.mesh.vertices) height = std::max(height, v.z());
+  const Eigen::Isometry3d lying =
+      upside_down ? Eigen::Translation3d(0, 0, height) * sim::turned_over_about_x()
+                  : Eigen::Isometry3d::Identity();
+  Eigen::Vector2d centre = outline_centre(part.mesh);
+  if (upside_down) centre.y() = -centre.y();
   const int rings =
       options.position_step > 0
           ? static_cast<int>(std::ceil(options.position_search / options.position_step))
@@ -163,7 +177,7 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
   // Of the part flat on the floor only the circles facing up can be seen.
   std::size_t circles = 0;
   for (const auto& f : part.part.features) {
-    circles += f.kind == sim::FeatureKind::circle && f.normal.z() > 0;
+    circles += f.kind == sim::FeatureKind::circle && (upside_down ? -1 : 1) * f.normal.z() > 0;
   }
 
   auto scan = options;
@@ -184,7 +198,7 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
           const Eigen::Vector2d origin = at - turn * centre;
           const Eigen::Isometry3d part_in_base =
               floor_in_base * Eigen::Translation3d(origin.x(), origin.y(), 0) *
-              Eigen::AngleAxisd(turn.angle(), Eigen::Vector3d::UnitZ());
+              Eigen::AngleAxisd(turn.angle(), Eigen::Vector3d::UnitZ()) * lying;
           auto measured = detail::measure_predicted(view, rig, part.part,
                                                     base_in_left * part_in_base, scan.circle);
           auto pose = detail::solve(measured, part_features, rig, view.flange_in_base,

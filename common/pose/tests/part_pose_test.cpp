@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -292,6 +293,80 @@ TEST_F(PartPoseTest, UpsideDownHubsAreMeasuredWithTheirZDown) {
   EXPECT_LT(median(rotation_deg), 0.25);
   EXPECT_LT(*std::max_element(position_mm.begin(), position_mm.end()), 2.5);
   EXPECT_LT(*std::max_element(rotation_deg.begin(), rotation_deg.end()), 6.0);
+}
+
+// The reference part turned over (binpick-sim's reference-upside-down scene) is registered
+// from its bottom face's features alone. That face's model finds the upside-down parts of
+// the test above that the top face's model, matched mirrored, misses (the last poses come
+// from the same ellipse fits either way: as exact, calibration-limited; in about half the
+// time, measured here).
+TEST_F(PartPoseTest, TheUpsideDownFaceRegisteredHasItsOwnModel) {
+  ASSERT_TRUE(fine_->ok) << fine_->reason;
+  const Eigen::Isometry3d laid = upside_down(*cell_, -0.01, 0.02, 33);
+  // The segmentation's point on the floor, a few millimetres off.
+  const Eigen::Vector3d rough = laid.translation() + Eigen::Vector3d(0.003, -0.002, -0.047);
+  const auto view = cell_->render(cell_->flange_above(rough), {{&cell_->hub(), laid}}, 7);
+  RegistrationOptions options;
+  options.face = sim::Face::bottom;
+  const auto bottom = register_fine_view(view, cell_->calibrated(), cell_->hub(),
+                                         cell_->cell().bin.pose, rough, "fine_u.yml", options);
+  ASSERT_TRUE(bottom.ok) << bottom.reason;
+  const double position_mm =
+      (bottom.reference_pose.translation() - laid.translation()).norm() * 1e3;
+  const double rotation_deg = rotation_error_deg(laid, bottom.reference_pose, 5);
+  std::cout << "upside-down registration: " << position_mm << " mm, " << rotation_deg << " deg, "
+            << bottom.registered.features.size() << " features\n";
+  // Its pose only places the model's features (the taught grasps are the upright part's):
+  // 0.63 mm and 0.29 deg measured, the depth from the calibration as for the upright part.
+  EXPECT_LT(position_mm, 1.0);
+  EXPECT_LT(rotation_deg, 0.5);
+  ASSERT_GE(bottom.registered.features.size(), 4U);
+  for (const auto& f : bottom.registered.features) {
+    EXPECT_NE(f.id.find("_bottom"), std::string::npos) << f.id;
+  }
+  EXPECT_EQ(model_face(bottom.registered), sim::Face::bottom);
+  EXPECT_EQ(model_face(fine_->registered), sim::Face::top);
+
+  auto r = registration();
+  r.fine_models.push_back(bottom.registered);
+  auto m = models();
+  m.push_back(bottom.model);
+  PartPoseEstimator estimator(cell_->hub(), r, m);
+  const Eigen::Vector3d floor_up = cell_->cell().bin.pose.linear().col(2);
+  std::vector<double> errors_mm, errors_deg;
+  std::uint64_t seed = 40;
+  for (const auto& [x, y, turn] : std::vector<std::array<double, 3>>{{-0.08, 0.04, 15},
+                                                                     {0.1, -0.06, 140},
+                                                                     {0.02, 0.09, 260},
+                                                                     {-0.03, -0.05, 50},
+                                                                     {0.06, 0.02, 200},
+                                                                     {0.0, 0.0, 330}}) {
+    const Eigen::Isometry3d truth = upside_down(*cell_, x, y, turn);
+    const std::vector<Placed> parts = {{&cell_->hub(), truth},
+                                       {&cell_->hub(), on_floor(*cell_, x + 0.14, y, 70)}};
+    const Eigen::Vector3d hint = truth.translation() + Eigen::Vector3d(0.006, -0.004, -0.047);
+    const auto pair = cell_->render(cell_->flange_above(hint), parts, ++seed);
+    const auto result = estimator.estimate(pair, cell_->calibrated(),
+                                           {.position_in_base = hint, .face = sim::Face::bottom});
+    if (!result.ok) {
+      std::cout << "upside down at " << x << ", " << y << ": " << result.reason << "\n";
+      continue;
+    }
+    EXPECT_LT(result.object.in_base.linear().col(2).dot(floor_up), -0.99);
+    errors_mm.push_back((result.object.in_base.translation() - truth.translation()).norm() * 1e3);
+    errors_deg.push_back(rotation_error_deg(truth, result.object.in_base, 5));
+    std::cout << "upside down at " << x << ", " << y << " (bottom model): " << errors_mm.back()
+              << " mm, " << errors_deg.back() << " deg, " << result.object.features_used.size()
+              << " features, " << result.stage_ms << " ms\n";
+    // The bore and two holes only (a part at the view's border): its tilt is weak, 5-6 deg
+    // measured; with more, as exact as the upright part.
+    if (result.object.features_used.size() >= 4) {
+      EXPECT_LT(errors_mm.back(), 1.0);
+      EXPECT_LT(errors_deg.back(), 0.5);
+    }
+  }
+  EXPECT_EQ(errors_mm.size(), 6U);
+  EXPECT_LT(median(errors_mm), 1.0);
 }
 
 // Without the bore both faces show five coplanar holes on a circle: either face fits, and the

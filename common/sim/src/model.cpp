@@ -264,11 +264,16 @@ double max_feature_offset_from_line(const std::vector<Feature>& features) {
   return best;
 }
 
-Eigen::Vector3d taught_face_centre(const Part& part) {
+Eigen::Isometry3d turned_over_about_x() {
+  return Eigen::Isometry3d(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()));
+}
+
+Eigen::Vector3d taught_face_centre(const Part& part, Face face) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   double best_z = 0;
   std::size_t best_count = 0, top = 0;
-  const auto on_top = [](const Feature& f) { return f.normal.z() > 0.999; };
+  const double up = face == Face::top ? 1 : -1;
+  const auto on_top = [up](const Feature& f) { return up * f.normal.z() > 0.999; };
   for (const Feature& f : part.features) {
     if (!on_top(f)) continue;
     sum += f.position;

@@ -161,6 +161,7 @@ TEST(CameraProcess, AnswersACaptureRequestWithARenderedFrameAtTheRobotStatePose)
   ASSERT_EQ(half.status, msg::Status::ok) << half.reason;
   ASSERT_EQ(base.status, msg::Status::ok) << base.reason;
   EXPECT_NEAR(mean(half.left), mean(overview.left), 1.0) << "the prepared exposure is 0.5";
+  EXPECT_NE(half.left.data, overview.left.data) << "a shot taken again has new sensor noise";
   EXPECT_GT(mean(base.left) / mean(overview.left), 1.6);
   EXPECT_LT(mean(base.left) / mean(overview.left), 2.05);
   // An overview asked with the right image (the detector's surface of the bin).
@@ -176,6 +177,17 @@ TEST(CameraProcess, AnswersACaptureRequestWithARenderedFrameAtTheRobotStatePose)
 
   ::kill(camera.pid(), SIGTERM);
   EXPECT_EQ(camera.wait_exit(10s), 0);
+
+  // Another run's first shot of the same view of the same pile has the same noise: a run of
+  // the twin repeats exactly (eval bins compares changes on it).
+  process::Child again(
+      bin(testkit::peer_vendor(), "binpick-camera"),
+      {"--backend", "sim", "--domain", d, "--data", dir.path() + "/cell", "--log-level", "warn"});
+  const auto repeated = capture(30, msg::CapturePurpose::overview, unused);
+  ASSERT_EQ(repeated.status, msg::Status::ok) << repeated.reason;
+  EXPECT_EQ(repeated.left.data, overview.left.data);
+  ::kill(again.pid(), SIGTERM);
+  EXPECT_EQ(again.wait_exit(10s), 0);
 }
 
 struct Run {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -23,6 +24,7 @@
 #include "binpick/cell/cell_data.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/geometry/camera.hpp"
+#include "binpick/pose/part_pose.hpp"
 #include "binpick/sim/part.hpp"
 #include "binpick/testing/env.hpp"
 #include "binpick/testing/temp_dir.hpp"
@@ -150,6 +152,20 @@ TEST(CellPrepare, CalibratesAndRegistersTheSimulatedCellCloseToItsTrueRig) {
   const auto registration = cell::read_registration(data, "wheel_hub");
   EXPECT_GE(registration.overview_models.size(), 2u);
   EXPECT_GE(registration.fine_models.size(), 1u);
+  // The hub declares its bottom face's features: it is registered turned over too, and the
+  // models say which face they show.
+  const auto count_face = [](const std::vector<cell::RegisteredModel>& models, sim::Face face) {
+    return std::count_if(models.begin(), models.end(),
+                         [&](const auto& m) { return pose::model_face(m) == face; });
+  };
+  for (const auto* models : {&registration.overview_models, &registration.fine_models}) {
+    EXPECT_GE(count_face(*models, sim::Face::top), 1);
+    EXPECT_GE(count_face(*models, sim::Face::bottom), 1);
+  }
+  for (const auto& m : registration.fine_models) {
+    if (pose::model_face(m) != sim::Face::bottom) continue;
+    for (const auto& f : m.features) EXPECT_NE(f.id.find("_bottom"), std::string::npos) << f.id;
+  }
   const auto part = sim::load_part(testkit::source_dir() + "/config/parts/wheel_hub.yaml");
   ASSERT_EQ(registration.grasps.size(), part.grasps.size());
   const Eigen::Isometry3d laid = sim::place_reference_part(cell.bin, 1);

@@ -16,6 +16,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,9 @@ struct RegisteredModel {
   // the model was trained: a match at scale s puts the part at about distance / s [m].
   double distance = 0;
   std::vector<FeatureInModel> features;
+  // The part in the camera frame when the model was trained (a match turns it about the
+  // optical axis). Files without it: the reference pose, seen from the reference flange.
+  std::optional<Eigen::Isometry3d> part_in_camera;
 };
 
 // A taught grasp, as stored by the preparatory stage: the tool pose on the reference part in

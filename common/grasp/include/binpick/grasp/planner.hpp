@@ -79,9 +79,12 @@ struct PlannerConfig {
   // surface comes out up to ~10 mm high where the jaws enter. What lies this close on top of
   // it is the highest candidate of its overview (taken first) and its rough neighbour.
   double surface_target_above = 0.015;  // m
-  double approach_speed = 0.05;         // m/s, pre-grasp -> grasp
-  double lift_speed = 0.10;             // m/s, grasp -> lift
-  double transit_speed = 0.50;          // m/s, to the pre-grasp, lift -> via -> place
+  // Where nothing was measured within this of a measured point of something else, the space
+  // is presumed occupied up to that point's height (0: off).
+  double unseen_radius = 0.01;   // m
+  double approach_speed = 0.05;  // m/s, pre-grasp -> grasp
+  double lift_speed = 0.10;      // m/s, grasp -> lift
+  double transit_speed = 0.50;   // m/s, to the pre-grasp, lift -> via -> place
 };
 
 // 1 sigma of the part pose's error, if the estimator knows it.

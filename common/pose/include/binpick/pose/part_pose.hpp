@@ -32,6 +32,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -53,6 +54,10 @@ geometry::StereoRig load_rig(const cell::CellData& data);
 // Throws config::ConfigError naming the model file and the problem.
 std::vector<vision::ShapeModel> load_fine_models(const cell::CellData& data,
                                                  const cell::PartRegistration& registration);
+
+// The face of the part a model was trained on: bottom when the part's z pointed away from
+// the camera (lying upside down); top for models without their training pose (older files).
+sim::Face model_face(const cell::RegisteredModel& model);
 
 // The part's rotational symmetry about its z axis as the features see it: n holes on a
 // circle give n, a rod 1; 0 means any angle (no off-axis feature).
@@ -88,6 +93,9 @@ struct PoseHint {
   // In-image angle of the registered fine model expected from the overview match; used
   // only when FineSearchOptions::angle_window_deg > 0.
   std::optional<double> angle;  // [rad]
+  // The face the overview match showed (model_face of the winning overview model): the fine
+  // models of that face are searched first, the others only when none of them is found.
+  std::optional<sim::Face> face;
 };
 
 struct FineSearchOptions {
@@ -156,6 +164,12 @@ class PartPoseEstimator {
   sim::PartModel part_;
   cell::PartRegistration registration_;
   std::vector<vision::ShapeModel> models_;
+  // The fine models of one face (models_'s indices), for a search with a hinted face.
+  struct FaceModels {
+    std::vector<vision::ShapeModel> models;
+    std::vector<std::size_t> index;
+  };
+  std::array<FaceModels, 2> face_models_;                       // top, bottom
   std::vector<std::vector<vision::ShapeModel>> single_models_;  // the right image's search
   FineSearchOptions options_;
   std::vector<vision::PartFeature> part_features_;
@@ -173,7 +187,10 @@ struct RegistrationOptions {
   double position_step = 0.004;    // [m]
   double scan_margin_px = 12;      // radial search of the scan's ellipse fits
   double face_margin_px = 3;       // around the projected taught face: the model's region
-  vision::ModelOptions model;      // name and origin are set by the registration
+  // The face that looks up. bottom: the part lies upside down (on its top), its bottom
+  // face's features are measured and its bottom face is taught (a model of that face).
+  sim::Face face = sim::Face::top;
+  vision::ModelOptions model;  // name and origin are set by the registration
   vision::CircleFeatureOptions circle;
   vision::ObjectFrameOptions frame;
 };

@@ -147,10 +147,16 @@ Eigen::MatrixXd feature_distances(const std::vector<Feature>& features);
 // Largest distance of any feature from the line through any two others; the pose estimator
 // needs three features well off one line to build a frame.
 double max_feature_offset_from_line(const std::vector<Feature>& features);
-// The part's taught face: the plane (normal +z) most of its top features lie in, centred
-// under their centroid. A rigid 2D pattern fits one plane only, so the overview and fine
-// models keep this face's edges and a match's position is this point's.
-Eigen::Vector3d taught_face_centre(const Part& part);
+// The face of a part that looks up: its top (lying as its file describes it, z up) or its
+// bottom (turned over about its x axis).
+enum class Face { top, bottom };
+// The part's taught face: the plane most of the features of `face` (normal +z for the top,
+// -z for the bottom) lie in, centred under their centroid. A rigid 2D pattern fits one plane
+// only, so the overview and fine models keep this face's edges and a match's position is
+// this point's.
+Eigen::Vector3d taught_face_centre(const Part& part, Face face = Face::top);
+// Turns the part over about its x axis: the frame in which its bottom face looks up (+z).
+Eigen::Isometry3d turned_over_about_x();
 PartModel make_part_model(Part part);
 
 }  // namespace binpick::sim
