@@ -61,6 +61,8 @@ settings file (every key optional):
     image_scale: 0.5          # of the images block-matched (0.25..1)
     depth_mm: [900, 1500]     # from the left camera, the range searched
     cell_mm: 5                # one point per cell of this grid
+    min_texture: 4            # grey/px of gradient a block needs: SGBM fills plain faces
+                              # with a neighbour's depth (0: every block)
   remembered_replies: 8       # replies kept for repeated request ids
 
 An overview frame with a right image also gets the surface the pair shows (semi-global block

@@ -40,6 +40,7 @@ settings file (every key optional):
     image_scale: 0.25        # of the images block-matched (0.25..1)
     depth_mm: [300, 700]     # from the left camera, the range searched
     cell_mm: 4               # one point per cell of this grid
+    min_texture: 0           # grey/px of gradient a block needs (0: every block)
   remembered_replies: 16     # replies kept for repeated request ids
 
 A measured frame's PoseEstimate (with a pose or FAILED) also carries the surface both images

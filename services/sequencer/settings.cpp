@@ -18,6 +18,10 @@ const char* const settings_usage =
     - {axis: x, deg: -15}
     - {axis: y, deg: 15}
     - {axis: y, deg: -15}
+    - {axis: x, deg: 30}  (a part tipped over lies ~50 deg askew; a view that the robot
+    - {axis: x, deg: -30}  refuses, out of its workspace, is skipped)
+    - {axis: y, deg: 30}
+    - {axis: y, deg: -30}
   max_candidates: 10      candidates tried per overview, in priority order
   priority: height        height: the highest in the pile first (nothing above it to meet);
                           score: the best match first

@@ -34,10 +34,14 @@ struct Settings {
   double grasp_deadline = 10;
   double state_deadline = 2;
   int tries = 3;  // sends of one request id, the first included, before the failure branch
-  std::vector<Tilt> tilts = {{'x', 0.2617993877991494},
-                             {'x', -0.2617993877991494},
-                             {'y', 0.2617993877991494},
-                             {'y', -0.2617993877991494}};
+  // 15 degrees each way about X and Y, then 30: a hub tipped over on its hub end lies about
+  // 50 degrees askew, beyond the fine search's 30 from a straight view (measured with eval
+  // bins, 10 bins of 20 hubs: 120 picked and 2 collisions with the 15s alone, 154 and none
+  // with the 30s after them).
+  std::vector<Tilt> tilts = {{'x', 0.2617993877991494}, {'x', -0.2617993877991494},
+                             {'y', 0.2617993877991494}, {'y', -0.2617993877991494},
+                             {'x', 0.5235987755982988}, {'x', -0.5235987755982988},
+                             {'y', 0.5235987755982988}, {'y', -0.5235987755982988}};
   int max_candidates = 10;  // tried per overview, in `priority` order
   Priority priority = Priority::height;
   Rescan rescan = Rescan::after_pick;

@@ -4,7 +4,7 @@ namespace binpick::pose {
 
 std::optional<vision::SurfaceOptions> parse_surface_settings(const config::Value& section,
                                                              vision::SurfaceOptions defaults) {
-  const auto m = section.as_map({"measure", "image_scale", "depth_mm", "cell_mm"});
+  const auto m = section.as_map({"measure", "image_scale", "depth_mm", "cell_mm", "min_texture"});
   if (!m.get("measure", true)) return std::nullopt;
   auto& o = defaults;
   o.image_scale = m.get("image_scale", o.image_scale, 0.25, 1.0);
@@ -15,6 +15,7 @@ std::optional<vision::SurfaceOptions> parse_surface_settings(const config::Value
     o.max_depth = range[1] * 1e-3;
   }
   o.cell_size = m.get("cell_mm", o.cell_size * 1e3, 0.5, 100.0) * 1e-3;
+  o.min_texture = m.get("min_texture", o.min_texture, 0.0, 255.0);
   return o;
 }
 

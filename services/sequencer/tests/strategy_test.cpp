@@ -346,7 +346,7 @@ TEST(Strategy, PoseFailureTiltsTheCameraThenTakesTheNextCandidate) {
   h.run(cell);
   ASSERT_GE(h.records.size(), 3u);
   EXPECT_EQ(h.records[0].status, msg::Status::failed);
-  EXPECT_EQ(h.records[0].attempts, 5u);  // straight down, then the four tilts
+  EXPECT_EQ(h.records[0].attempts, 9u);  // straight down, then the eight tilts
   EXPECT_EQ(h.records[0].reason.rfind("pose_failed: ", 0), 0u) << h.records[0].reason;
   EXPECT_EQ(h.records[1].status, msg::Status::ok);
   EXPECT_EQ(h.records[1].attempts, 3u);

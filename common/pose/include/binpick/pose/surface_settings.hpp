@@ -6,6 +6,7 @@
 //     image_scale: 0.5       # of the images block-matched (0.25..1)
 //     depth_mm: [300, 700]   # from the left camera, the range searched
 //     cell_mm: 4             # one point per cell of this grid
+//     min_texture: 0         # grey/px of gradient a block needs (0: every block)
 #pragma once
 
 #include <optional>
