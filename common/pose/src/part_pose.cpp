@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
-#include <numeric>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -217,9 +216,12 @@ PartPoseEstimator::PartPoseEstimator(sim::PartModel part, cell::PartRegistration
   }
   for (std::size_t i = 0; i < models_.size(); ++i) {
     single_models_.push_back({models_[i]});
-    auto& group = face_models_[static_cast<std::size_t>(model_face(registration_.fine_models[i]))];
-    group.models.push_back(models_[i]);
-    group.index.push_back(i);
+    for (auto* group :
+         {&face_models_[static_cast<std::size_t>(model_face(registration_.fine_models[i]))],
+          &all_models_}) {
+      group->models.push_back(models_[i]);
+      group->index.push_back(i);
+    }
   }
 }
 
@@ -266,34 +268,26 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   left_search.num_matches = 1;
   // The hinted face's models first (half the search), the other face's only without a match;
   // without a hint all at once.
-  std::vector<std::pair<const std::vector<vision::ShapeModel>*, const std::vector<std::size_t>*>>
-      groups;
-  std::vector<std::size_t> all(models_.size());
-  std::iota(all.begin(), all.end(), std::size_t{0});
+  std::array<const ModelGroup*, 2> groups = {&all_models_, nullptr};
   if (hint.face) {
     const auto first = static_cast<std::size_t>(*hint.face);
-    for (const std::size_t g : {first, 1 - first}) {
-      if (!face_models_[g].models.empty()) {
-        groups.emplace_back(&face_models_[g].models, &face_models_[g].index);
-      }
-    }
-  } else {
-    groups.emplace_back(&models_, &all);
+    groups = {&face_models_[first], &face_models_[1 - first]};
   }
   std::vector<vision::Match> left;
-  for (const auto& [models, index] : groups) {
+  for (const ModelGroup* group : groups) {
+    if (group == nullptr || group->models.empty()) continue;
     double scale_min = 1e9, scale_max = 0;
-    for (const std::size_t i : *index) {
+    for (const std::size_t i : group->index) {
       const double scale = registration_.fine_models[i].distance / hint_in_left.z();
       scale_min = std::min(scale_min, scale);
       scale_max = std::max(scale_max, scale);
     }
     left_search.scale_min = scale_min * (1 - options_.depth_tolerance);
     left_search.scale_max = scale_max * (1 + options_.depth_tolerance);
-    left = matcher_.find(view.left, *models, left_search);
+    left = matcher_.find(view.left, group->models, left_search);
     if (left.empty()) continue;
     left.front().model_id =
-        static_cast<int>((*index)[static_cast<std::size_t>(left.front().model_id)]);
+        static_cast<int>(group->index[static_cast<std::size_t>(left.front().model_id)]);
     break;
   }
   if (left.empty()) {

@@ -164,12 +164,13 @@ class PartPoseEstimator {
   sim::PartModel part_;
   cell::PartRegistration registration_;
   std::vector<vision::ShapeModel> models_;
-  // The fine models of one face (models_'s indices), for a search with a hinted face.
-  struct FaceModels {
+  // Fine models searched together, with their indices in models_.
+  struct ModelGroup {
     std::vector<vision::ShapeModel> models;
     std::vector<std::size_t> index;
   };
-  std::array<FaceModels, 2> face_models_;                       // top, bottom
+  std::array<ModelGroup, 2> face_models_;  // top, bottom: a search with a hinted face
+  ModelGroup all_models_;                  // a search without
   std::vector<std::vector<vision::ShapeModel>> single_models_;  // the right image's search
   FineSearchOptions options_;
   std::vector<vision::PartFeature> part_features_;
