@@ -629,8 +629,7 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   const std::string prefix = top ? "" : "upside-down-";
   const auto rig = pose::load_rig(data);
   const Eigen::Isometry3d flange_to_left = rig.left_in_flange.inverse();
-  double height = 0;
-  for (const auto& v : part.mesh.vertices) height = std::max(height, v.z());
+  const double height = sim::top_height(part.mesh);
 
   std::cout << "registration of " << name << (top ? "" : " upside down") << ": binpick-sim --scene "
             << scene_name << " --part " << name << std::endl;

@@ -312,8 +312,7 @@ int main(int argc, char** argv) {
         break;
       case Scene::reference:
       case Scene::reference_upside_down: {
-        double height = 0;
-        for (const auto& v : model.mesh.vertices) height = std::max(height, v.z());
+        const double height = binpick::sim::top_height(model.mesh);
         const auto up = settings.scene == Scene::reference ? binpick::sim::Face::top
                                                            : binpick::sim::Face::bottom;
         world.emplace(std::move(model), cell.bin,

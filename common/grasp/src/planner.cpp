@@ -1,6 +1,7 @@
 #include "binpick/grasp/planner.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -77,6 +78,16 @@ int stage(Refusal r) {
 
 constexpr double kUnseenCell = 0.005;  // m, of presumed_unseen's grid
 
+// The eight corners of a box, in the frame its pose maps to.
+std::array<Eigen::Vector3d, 8> corners_of(const sim::Box& b) {
+  std::array<Eigen::Vector3d, 8> out;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d sign(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
+    out[static_cast<std::size_t>(i)] = b.pose * b.half_extents.cwiseProduct(sign);
+  }
+  return out;
+}
+
 // An axis-aligned box in the part frame.
 struct Bound {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -90,9 +101,7 @@ std::vector<Bound> step_bounds(const std::vector<sim::Box>& boxes) {
   std::vector<std::pair<double, double>> ranges;
   for (const sim::Box& b : boxes) {
     Bound box;
-    for (int i = 0; i < 8; ++i) {
-      const Eigen::Vector3d sign(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
-      const Eigen::Vector3d corner = b.pose * b.half_extents.cwiseProduct(sign);
+    for (const Eigen::Vector3d& corner : corners_of(b)) {
       box.lo = box.lo.cwiseMin(corner);
       box.hi = box.hi.cwiseMax(corner);
     }
@@ -312,10 +321,9 @@ Planner::Planner(const sim::Bin& bin, std::vector<std::shared_ptr<const sim::Par
     model->shape = std::make_shared<collision::PartShape>(m->collision_boxes);
     model->steps = step_bounds(m->collision_boxes);
     for (const sim::Box& b : m->collision_boxes) {
-      for (int i = 0; i < 8; ++i) {
-        const Eigen::Vector3d sign(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
-        model->corners.push_back(b.pose * b.half_extents.cwiseProduct(sign));
-        model->radius = std::max(model->radius, model->corners.back().norm());
+      for (const Eigen::Vector3d& corner : corners_of(b)) {
+        model->corners.push_back(corner);
+        model->radius = std::max(model->radius, corner.norm());
       }
     }
     model->part = std::move(m);

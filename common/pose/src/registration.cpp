@@ -163,8 +163,7 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
       (floor_in_base.inverse() * rough_position_in_base).head<2>();
   // Upside down the part lies on its top: turned over about x, lifted by its height.
   const bool upside_down = options.face == sim::Face::bottom;
-  double height = 0;
-  for (const auto& v : part.mesh.vertices) height = std::max(height, v.z());
+  const double height = sim::top_height(part.mesh);
   const Eigen::Isometry3d lying =
       upside_down ? Eigen::Translation3d(0, 0, height) * sim::turned_over_about_x()
                   : Eigen::Isometry3d::Identity();

@@ -172,6 +172,12 @@ double volume(const Mesh& mesh) {
   return six_v / 6;
 }
 
+double top_height(const Mesh& mesh) {
+  double top = 0;
+  for (const auto& v : mesh.vertices) top = std::max(top, v.z());
+  return top;
+}
+
 Eigen::Vector3d centre_of_mass(const Mesh& mesh) {
   // Tetrahedra from the origin to each triangle; their signed volumes weight their centroids.
   double six_v = 0;

@@ -30,6 +30,9 @@ Mesh box_mesh(const Eigen::Vector3d& half_extents);
 double volume(const Mesh& mesh);
 // Centre of mass of the solid of uniform density the closed mesh bounds.
 Eigen::Vector3d centre_of_mass(const Mesh& mesh);
+// The highest vertex's z (0 for an empty mesh or one wholly below z = 0): a part's height
+// above its bottom face.
+double top_height(const Mesh& mesh);
 
 // Triangulates the region inside `outline` and outside every loop of `holes` (indices into
 // `points`; loops may be of either orientation, holes disjoint and inside the outline).
