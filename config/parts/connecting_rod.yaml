@@ -30,5 +30,13 @@ features:
   - {id: bolt_0, kind: circle, from: boss, index: 0}
   - {id: bolt_1, kind: circle, from: boss, index: 1}
 grasps:
-  # Parallel jaws across the shank's middle, from above.
+  # Parallel jaws across the shank, from above: at its middle, or nearer an eye where a
+  # neighbour lies beside the middle.
   - {id: shank, position_mm: [75, 0, 10], rpy_deg: [180, 0, 0], opening_mm: 30, symmetry: none}
+  - {id: shank_big_end, position_mm: [50, 0, 10], rpy_deg: [180, 0, 0], opening_mm: 34,
+     symmetry: none}
+  - {id: shank_small_end, position_mm: [105, 0, 10], rpy_deg: [180, 0, 0], opening_mm: 28,
+     symmetry: none}
+  # Jaws opening inside the big eye's bore: nothing beside the rod is in their way.
+  - {id: big_eye_inside, position_mm: [0, 0, 10], rpy_deg: [180, 0, 0], opening_mm: 35,
+     symmetry: {rotational: 4}}

@@ -492,10 +492,13 @@ json calibrate(CellClient& client, const cell::CellConfig& cell, const Options& 
 // ---------------------------------------------------------------------------------------
 // Registration
 
-// Where the reference part lies, roughly: the centroid of the biggest outline of edges on
-// the bin floor in the overview image (the empty floor is smooth; its brightness varies with
-// the light, so a grey threshold does not separate it from a bright part), back-projected to
-// the plane halfway up the part. Only the calibrated rig and the cell's bin are used.
+// Where the reference part lies, roughly: the centre of the smallest rectangle around the
+// biggest outline of edges on the bin floor in the overview image (the empty floor is
+// smooth; its brightness varies with the light, so a grey threshold does not separate it from
+// a bright part), back-projected to the plane halfway up the part: the middle of the part's
+// bounding box, which register_fine_view's scan starts from (an outline's centroid lies
+// ~25 mm towards a connecting rod's big eye). Only the calibrated rig and the cell's bin are
+// used.
 std::optional<Eigen::Vector3d> find_reference_part(const cv::Mat& image,
                                                    const geometry::StereoRig& rig,
                                                    const Eigen::Isometry3d& flange,
@@ -533,9 +536,9 @@ std::optional<Eigen::Vector3d> find_reference_part(const cv::Mat& image,
     }
   }
   if (!biggest) return std::nullopt;
-  const cv::Moments m = cv::moments(*biggest);
+  const cv::Point2f middle = cv::minAreaRect(*biggest).center;
   const cv::Matx33d k(rig.left.fx, 0, rig.left.cx, 0, rig.left.fy, rig.left.cy, 0, 0, 1);
-  std::vector<cv::Point2d> in{{m.m10 / m.m00, m.m01 / m.m00}}, out;
+  std::vector<cv::Point2d> in{{middle.x, middle.y}}, out;
   cv::undistortPoints(in, out, k,
                       std::vector<double>(rig.left.distortion.begin(), rig.left.distortion.end()));
   const Eigen::Isometry3d camera = base_to_camera.inverse();
@@ -549,8 +552,8 @@ std::optional<Eigen::Vector3d> find_reference_part(const cv::Mat& image,
 
 // Looking down at `point` (straight, or tilted towards `azimuth_deg` in the bin's xy plane)
 // with the overview's orientation, the rig's centre `distance` away from it: the point lies
-// in the middle of both images. The fine search's view: 0.5 m above the part's origin, as in
-// the cell file's poses.fine_distance.
+// in the middle of both images. The fine search's view: above the taught face's centre, at
+// the part's fine view distance.
 Eigen::Isometry3d fine_camera(const cell::CellConfig& cell, const geometry::StereoRig& rig,
                               const Eigen::Vector3d& point, double distance, double tilt_deg = 0,
                               double azimuth_deg = 0) {
@@ -623,6 +626,7 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
                                const sim::PartModel& part, sim::Face face,
                                std::optional<double> exposure,
                                cell::PartRegistration& registration) {
+  const double fine = registration.fine_distance.value_or(cell.poses.fine_distance);
   const std::string& name = part.part.name;
   const bool top = face == sim::Face::top;
   const std::string scene_name = top ? "reference" : "reference-upside-down";
@@ -655,8 +659,11 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   const auto file = [&](const char* kind, std::size_t index) {
     return std::string(kind) + "_" + std::to_string(index) + ".yml";
   };
-  const double fine = cell.poses.fine_distance;
-  client.move(fine_camera(cell, rig, *rough, fine) * flange_to_left,
+  // The rough position is on the floor; the views look at the taught face's centre.
+  const Eigen::Vector3d face_centre = sim::taught_face_centre(part.part, face);
+  const double face_height = top ? face_centre.z() : height - face_centre.z();
+  client.move(fine_camera(cell, rig, *rough + cell.bin.pose.linear().col(2) * face_height, fine) *
+                  flange_to_left,
               "the fine view above the part");
   out.exposure = exposure ? *exposure : settle_exposure(client, name);
   const auto fine_view = stereo_view(
@@ -678,7 +685,7 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
 
   for (const auto& [tilt, azimuth] : {std::pair{8.0, 0.0}, {8.0, 90.0}}) {
     const std::string f = file("fine", registration.fine_models.size());
-    client.move(fine_camera(cell, rig, origin, fine, tilt, azimuth) * flange_to_left,
+    client.move(fine_camera(cell, rig, laid * face_centre, fine, tilt, azimuth) * flange_to_left,
                 "a tilted fine view");
     const auto view =
         stereo_view(client.capture(msg::CapturePurpose::registration, out.exposure), captures,
@@ -735,11 +742,21 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
       sim::make_part_model(sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
   cell::PartRegistration registration;
   registration.part = name;
+  const auto rig = pose::load_rig(data);
+  try {
+    registration.fine_distance = pose::fine_view_distance(part.part, rig, cell.poses.fine_distance);
+  } catch (const vision::VisionError& e) {
+    throw PrepareError(e.what());
+  }
+  std::cout << "fine views of " << name << " from " << std::setprecision(4)
+            << *registration.fine_distance * 1e3 << " mm: its faces' features whole in both images"
+            << std::endl;
   const auto top =
       register_face(client, cell, o, data, work_dir, part, sim::Face::top, {}, registration);
   registration.reference_pose = top.fine.reference_pose;
   registration.reference_flange = top.fine.reference_flange;
   json report = {{"part", name},
+                 {"fine_distance_mm", *registration.fine_distance * 1e3},
                  {"exposure", top.exposure},
                  {"reference_pose", pose_json(top.fine.reference_pose)},
                  {"features_used", top.fine.object.features_used},

@@ -304,10 +304,12 @@ void print_pick(const PickLine& p) {
 
 // The sim's truth of the part the gripper took during `record`, scored against its pose.
 std::optional<scenes::PoseError> score(const msg::PickRecord& record,
-                                       const std::vector<Attach>& attaches, int symmetry) {
+                                       const std::vector<Attach>& attaches, const sim::Part& part) {
+  const int symmetry = scenes::taught_face(part).symmetry;
   for (auto it = attaches.rbegin(); it != attaches.rend(); ++it) {
     if (it->stamp_ns < record.started_ns || it->stamp_ns > record.finished_ns) continue;
-    return scenes::pose_error(geometry::from_msg(record.pick_pose), it->truth, symmetry);
+    return scenes::pose_error(geometry::from_msg(record.pick_pose), it->truth, symmetry,
+                              sim::turned_over_symmetry(part));
   }
   return std::nullopt;
 }
@@ -338,9 +340,7 @@ int run(const CellRunOptions& o) {
     }
   }
   cell::read_registration(cell_data, o.part);
-  const int symmetry =
-      scenes::taught_face(sim::load_part(config::default_config_path("parts/" + o.part + ".yaml")))
-          .symmetry;
+  const auto part = sim::load_part(config::default_config_path("parts/" + o.part + ".yaml"));
 
   std::vector<process::Program> programs;
   const int sim_port = cell.controller.sim ? free_tcp_port() : 0;
@@ -401,7 +401,7 @@ int run(const CellRunOptions& o) {
           ++seen.conflicting_records;
         }
         seen.picks[r.pick_id] = {
-            r, r.status == msg::Status::ok ? score(r, seen.attaches, symmetry) : std::nullopt};
+            r, r.status == msg::Status::ok ? score(r, seen.attaches, part) : std::nullopt};
       }});
   bus::Subscriber<msg::CycleEvent> events_in(participant, bus::topics::cycle_event,
                                              {.on_data = [&](const msg::CycleEvent& e) {

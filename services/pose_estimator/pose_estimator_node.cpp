@@ -1,7 +1,9 @@
 #include "pose_estimator_node.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <future>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
@@ -37,20 +39,18 @@ msg::Vector3 to_msg(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 CellModels load_cell_models(const cell::CellData& data, const NodeSettings& settings) {
   const auto& search = settings.search;
   CellModels models{.rig = pose::load_rig(data), .parts = {}, .surface = {}};
-  if (settings.surface) {
-    try {
-      models.surface.emplace(models.rig, *settings.surface);
-    } catch (const std::invalid_argument& e) {
-      throw config::ConfigError(data.stereo_file().string(), 0, "", e.what());
-    }
-  }
   const auto parts = data.registered_parts();
   if (parts.empty()) {
     throw config::ConfigError((data.root() / "parts").string(), 0, "",
                               "no registered part (run binpick cell prepare)");
   }
+  double nearest = std::numeric_limits<double>::max(), farthest = 0;
   for (const auto& name : parts) {
     auto registration = cell::read_registration(data, name);
+    for (const auto& m : registration.fine_models) {
+      nearest = std::min(nearest, m.distance);
+      farthest = std::max(farthest, m.distance);
+    }
     auto fine_models = pose::load_fine_models(data, registration);
     auto part = sim::make_part_model(
         sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
@@ -59,6 +59,17 @@ CellModels load_cell_models(const cell::CellData& data, const NodeSettings& sett
                                                          std::move(fine_models), search));
     } catch (const vision::VisionError& e) {
       throw config::ConfigError(data.registration_file(name).string(), 0, "", e.what());
+    }
+  }
+  if (auto surface = settings.surface) {
+    if (surface->max_depth == 0) {
+      surface->min_depth = std::max(0.05, nearest - kSurfaceDepthMargin);
+      surface->max_depth = farthest + kSurfaceDepthMargin;
+    }
+    try {
+      models.surface.emplace(models.rig, *surface);
+    } catch (const std::invalid_argument& e) {
+      throw config::ConfigError(data.stereo_file().string(), 0, "", e.what());
     }
   }
   return models;

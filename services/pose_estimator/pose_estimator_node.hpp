@@ -17,9 +17,17 @@
 
 namespace binpick::pose_estimator {
 
+// The fine views' surface, unless the settings say otherwise, is searched this far [m] nearer
+// and farther than the registered fine models' distances: what stands up to 0.2 m higher
+// than the part, the floor below it.
+inline constexpr double kSurfaceDepthMargin = 0.2;
+
 struct NodeSettings {
   pose::FineSearchOptions search;
-  std::optional<vision::SurfaceOptions> surface = vision::SurfaceOptions{};  // unset: none
+  // Unset: none. Its depth range 0 (unless the settings give depth_mm): kSurfaceDepthMargin
+  // either side of the registered fine models' distances.
+  std::optional<vision::SurfaceOptions> surface =
+      vision::SurfaceOptions{.min_depth = 0, .max_depth = 0};
   std::size_t remembered_replies = 16;
 };
 

@@ -10,6 +10,7 @@
 
 #include "binpick/calib/calib_io.hpp"
 #include "binpick/cell/cell_config.hpp"
+#include "binpick/cell/cell_data.hpp"
 #include "binpick/log/log.hpp"
 
 namespace binpick::sequencer {
@@ -32,6 +33,11 @@ Geometry geometry_of(const service::Runtime& runtime, const cell::CellData& data
   g.rig_centre_in_camera =
       calib::read_stereo_file(data.stereo_file().string()).right_in_left.translation() / 2;
   g.fine_distance = runtime.cell().poses.fine_distance;
+  for (const auto& part : data.registered_parts()) {
+    if (const auto d = cell::read_registration(data, part).fine_distance) {
+      g.part_fine_distance[part] = *d;
+    }
+  }
   g.overview_distance = (g.overview_camera.inverse() * runtime.cell().bin.pose.translation()).z();
   g.bin = runtime.cell().bin;
   return g;

@@ -83,15 +83,19 @@ Eigen::Isometry3d turned(const Eigen::Isometry3d& view, double distance, const T
 
 }  // namespace
 
+double fine_distance_of(const Geometry& geometry, const std::string& part) {
+  const auto it = geometry.part_fine_distance.find(part);
+  return it == geometry.part_fine_distance.end() ? geometry.fine_distance : it->second;
+}
+
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
-                              const Tilt* tilt) {
-  // The rig's centre, with the camera axes, looks along z: it sits fine_distance back from
-  // the target along that axis.
+                              double distance, const Tilt* tilt) {
+  // The rig's centre, with the camera axes, looks along z: it sits `distance` back from the
+  // target along that axis.
   Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
   centre.linear() = geometry.overview_camera.linear();
-  centre.translation() = target - centre.linear().col(2) * geometry.fine_distance;
-  return turned(centre, geometry.fine_distance, tilt) *
-         Eigen::Translation3d(-geometry.rig_centre_in_camera);
+  centre.translation() = target - centre.linear().col(2) * distance;
+  return turned(centre, distance, tilt) * Eigen::Translation3d(-geometry.rig_centre_in_camera);
 }
 
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt) {
@@ -686,7 +690,8 @@ void Strategy::fine_view(Output& out, Now now) {
   const auto attempt = p.entry.attempt;
   const Tilt* tilt = attempt >= 2 ? &settings_.tilts[attempt - 2] : nullptr;
   const auto& pos = p.candidate.position;
-  const auto camera = fine_camera(geometry_, Eigen::Vector3d(pos.x, pos.y, pos.z), tilt);
+  const auto camera = fine_camera(geometry_, Eigen::Vector3d(pos.x, pos.y, pos.z),
+                                  fine_distance_of(geometry_, p.candidate.part), tilt);
   msg::RobotCommand c;
   c.header.request_id = next_request_id();
   c.kind = msg::RobotCommandKind::move;

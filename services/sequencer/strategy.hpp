@@ -78,7 +78,10 @@ struct Geometry {
   Eigen::Isometry3d camera_in_flange = Eigen::Isometry3d::Identity();  // hand-eye (eHc)
   // Half the calibrated baseline: the midpoint of the two camera centres in the left camera.
   Eigen::Vector3d rig_centre_in_camera = Eigen::Vector3d::Zero();
-  double fine_distance = 0.5;  // the rig above the candidate [m]
+  double fine_distance = 0.5;  // the rig above the candidate [m]: the cell file's
+  // Parts whose registration records its own (pose::fine_view_distance: their features whole
+  // in both images).
+  std::map<std::string, double> part_fine_distance;
   // From the overview camera along its axis to the bin floor's centre [m]: the point a tilted
   // overview looks at.
   double overview_distance = 1.0;
@@ -97,12 +100,14 @@ Standing standing_on_floor(const std::vector<msg::Vector3>& surface, const sim::
 
 // The flange pose that puts the camera at `camera` (flange = camera x hand_eye^-1).
 Eigen::Isometry3d flange_for_camera(const Geometry& geometry, const Eigen::Isometry3d& camera);
+// The rig's distance from a candidate of `part` in its fine views.
+double fine_distance_of(const Geometry& geometry, const std::string& part);
 // The fine-search left camera: the rig looking down (the overview camera's orientation) at
-// `target` with its centre fine_distance above it, so that the part lies in both images (at
+// `target` with its centre `distance` above it, so that the part lies in both images (at
 // 0.5 m the views share only ~100 mm across, less than a hub), then turned by `tilt` about
 // its own axis through the target (null: none).
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
-                              const Tilt* tilt);
+                              double distance, const Tilt* tilt);
 // The overview camera turned by `tilt` about its own axis through the point overview_distance
 // ahead (null: the overview camera).
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt);

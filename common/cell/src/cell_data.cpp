@@ -99,6 +99,9 @@ void write_registration(const CellData& data, const PartRegistration& registrati
   emit_models(out, "fine_models", registration.fine_models);
   calib::emit_pose(out, "reference_pose", registration.reference_pose);
   calib::emit_pose(out, "reference_flange", registration.reference_flange);
+  if (registration.fine_distance) {
+    out << YAML::Key << "fine_distance_m" << YAML::Value << *registration.fine_distance;
+  }
   out << YAML::Key << "grasps" << YAML::Value << YAML::BeginSeq;
   for (const auto& g : registration.grasps) {
     out << YAML::BeginMap;
@@ -130,7 +133,7 @@ PartRegistration read_registration(const CellData& data, const std::string& part
   }
   const Map m = config::load_file(path.string())
                     .as_map({"version", "part", "overview_models", "fine_models", "reference_pose",
-                             "reference_flange", "grasps"});
+                             "reference_flange", "fine_distance_m", "grasps"});
   const Value version = m.required("version");
   if (version.as_int() != registration_version) {
     version.fail("expected version " + std::to_string(registration_version) + ", got " +
@@ -145,6 +148,7 @@ PartRegistration read_registration(const CellData& data, const std::string& part
   r.fine_models = parse_models(m.required("fine_models"), folder);
   r.reference_pose = calib::parse_pose(m.required("reference_pose"));
   r.reference_flange = calib::parse_pose(m.required("reference_flange"));
+  if (m.optional("fine_distance_m")) r.fine_distance = m.get("fine_distance_m", 0.5, 0.05, 5.0);
   for (const auto& gv : m.required("grasps").as_list()) {
     const Map gm = gv.as_map({"id", "tool_in_base", "opening_m", "symmetry_order"});
     TaughtGrasp g;

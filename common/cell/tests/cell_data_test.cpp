@@ -29,6 +29,7 @@ cell::PartRegistration sample_registration(const cell::CellData& data) {
   r.reference_pose.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
   r.reference_flange.translate(Eigen::Vector3d(0.7, 0, 0.6));
   r.reference_flange.rotate(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));
+  r.fine_distance = 0.5765;
   cell::TaughtGrasp g;
   g.id = "hub_outside";
   g.tool_in_base = r.reference_pose * Eigen::Translation3d(0, 0, 0.032);
@@ -71,11 +72,18 @@ TEST(CellData, RegistrationRoundTrips) {
   EXPECT_FALSE(read.overview_models[0].part_in_camera) << "optional: files before it have none";
   EXPECT_TRUE(read.reference_pose.isApprox(written.reference_pose, 1e-12));
   EXPECT_TRUE(read.reference_flange.isApprox(written.reference_flange, 1e-12));
+  EXPECT_EQ(read.fine_distance, written.fine_distance);
   ASSERT_EQ(read.grasps.size(), 1u);
   EXPECT_EQ(read.grasps[0].id, "hub_outside");
   EXPECT_EQ(read.grasps[0].symmetry_order, 5);
   EXPECT_DOUBLE_EQ(read.grasps[0].opening, 0.08);
   EXPECT_TRUE(read.grasps[0].tool_in_base.isApprox(written.grasps[0].tool_in_base, 1e-12));
+
+  auto older = written;
+  older.fine_distance.reset();
+  cell::write_registration(data, older);
+  EXPECT_FALSE(cell::read_registration(data, "wheel_hub").fine_distance)
+      << "optional: files before it have none";
 }
 
 TEST(CellData, MissingRegistrationNamesTheFileAndTheRemedy) {

@@ -141,6 +141,36 @@ void refine(const StereoView& view, const geometry::StereoRig& rig, const sim::P
 
 }  // namespace
 
+double fine_view_distance(const sim::Part& part, const geometry::StereoRig& rig,
+                          double least_distance, double margin_px) {
+  // A face without features has radius 0.
+  const double radius = std::max(sim::taught_face_radius(part, sim::Face::top),
+                                 sim::taught_face_radius(part, sim::Face::bottom));
+  const Eigen::Vector3d rig_centre = rig.right_in_left.translation() / 2;
+  const Eigen::Isometry3d left_in_right = rig.right_in_left.inverse();
+  const auto inside = [margin_px](const geometry::CameraModel& camera, const Eigen::Vector3d& p) {
+    if (p.z() <= 0) return false;
+    const Eigen::Vector2d q = geometry::project(camera, p);
+    return q.x() >= margin_px && q.y() >= margin_px && q.x() <= camera.width - 1 - margin_px &&
+           q.y() <= camera.height - 1 - margin_px;
+  };
+  constexpr double kStep = 0.005, kFurthest = 5;
+  constexpr int kRound = 72;
+  for (double d = least_distance; d <= kFurthest; d += kStep) {
+    bool fits = true;
+    for (int i = 0; i < kRound && fits; ++i) {
+      const double a = 2 * std::numbers::pi * i / kRound;
+      const Eigen::Vector3d p =
+          rig_centre + Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), d);
+      fits = inside(rig.left, p) && inside(rig.right, left_in_right * p);
+    }
+    if (fits) return d;
+  }
+  throw vision::VisionError("fine_view_distance: " + part.name + ": its features (" +
+                            std::to_string(radius * 1e3) + " mm about the face's centre) fit " +
+                            "in both images nowhere up to 5 m");
+}
+
 FineRegistration register_fine_view(const StereoView& view, const geometry::StereoRig& rig,
                                     const sim::PartModel& part,
                                     const Eigen::Isometry3d& floor_in_base,

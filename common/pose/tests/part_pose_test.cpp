@@ -89,6 +89,51 @@ TEST(FeatureSymmetry, FollowsTheFeatures) {
   EXPECT_EQ(feature_symmetry(bore_only), 0);
 }
 
+// Whether every point of `radius` about the rig's centre at `distance` lies `margin_px`
+// inside both images.
+bool whole_in_both(const geometry::StereoRig& rig, double radius, double distance,
+                   double margin_px) {
+  for (int i = 0; i < 360; ++i) {
+    const Eigen::Vector3d p =
+        rig.right_in_left.translation() / 2 +
+        Eigen::Vector3d(radius * std::cos(i * kDeg), radius * std::sin(i * kDeg), distance);
+    for (const auto& [camera, q] :
+         {std::pair{&rig.left, p}, {&rig.right, rig.right_in_left.inverse() * p}}) {
+      const Eigen::Vector2d px = geometry::project(*camera, q);
+      if (px.x() < margin_px || px.y() < margin_px || px.x() > camera->width - 1 - margin_px ||
+          px.y() > camera->height - 1 - margin_px) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+TEST(FineViewDistance, IsTheNearestThatSeesEveryFeatureInBothImages) {
+  const auto cell = cell::load_cell_config(config::default_config_path("cell.yaml"));
+  const auto& rig = cell.nominal_rig;
+  const double least = cell.poses.fine_distance;
+  for (const char* name : {"wheel_hub", "brake_disc", "connecting_rod"}) {
+    const auto part =
+        sim::load_part(config::default_config_path(std::string("parts/") + name + ".yaml"));
+    const double radius = sim::taught_face_radius(part);
+    const double d = fine_view_distance(part, rig, least, 20);
+    std::cout << name << ": features " << radius * 1e3
+              << " mm about the face's centre, fine views from " << d * 1e3 << " mm\n";
+    EXPECT_GE(d, least) << name;
+    EXPECT_TRUE(whole_in_both(rig, radius, d, 20)) << name;
+    EXPECT_FALSE(whole_in_both(rig, radius, d - 0.005, 20)) << name << ": not the nearest";
+  }
+  // At 0.5 m the images share less than a hub's hole circle.
+  const auto hub = sim::load_part(config::default_config_path("parts/wheel_hub.yaml"));
+  EXPECT_GT(fine_view_distance(hub, rig, least), least);
+  // A small part is seen from the cell file's distance.
+  auto small = hub;
+  for (auto& f : small.features) f.position.head<2>() *= 0.3;
+  EXPECT_DOUBLE_EQ(fine_view_distance(small, rig, least), least);
+  EXPECT_THROW(fine_view_distance(hub, rig, least, 400), vision::VisionError);
+}
+
 TEST_F(PartPoseTest, RegistersTheReferencePartWithoutTruth) {
   ASSERT_TRUE(fine_->ok) << fine_->reason;
   const double position_mm =

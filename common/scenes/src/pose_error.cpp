@@ -6,9 +6,10 @@
 
 namespace binpick::scenes {
 
-PoseError pose_error(const Eigen::Isometry3d& estimated, const Eigen::Isometry3d& truth,
-                     int symmetry) {
-  if (symmetry < 0) throw std::invalid_argument("pose_error: symmetry must be >= 0");
+namespace {
+
+PoseError error_to(const Eigen::Isometry3d& estimated, const Eigen::Isometry3d& truth,
+                   int symmetry) {
   PoseError e;
   e.position = (estimated.translation() - truth.translation()).norm();
   const Eigen::Vector3d z_est = estimated.linear().col(2);
@@ -24,6 +25,17 @@ PoseError pose_error(const Eigen::Isometry3d& estimated, const Eigen::Isometry3d
     e.angle = std::min(e.angle, Eigen::AngleAxisd(turned.transpose() * estimated.linear()).angle());
   }
   return e;
+}
+
+}  // namespace
+
+PoseError pose_error(const Eigen::Isometry3d& estimated, const Eigen::Isometry3d& truth,
+                     int symmetry, const std::optional<Eigen::Isometry3d>& turned_over) {
+  if (symmetry < 0) throw std::invalid_argument("pose_error: symmetry must be >= 0");
+  const PoseError e = error_to(estimated, truth, symmetry);
+  if (!turned_over) return e;
+  const PoseError t = error_to(estimated, truth * *turned_over, symmetry);
+  return t.angle < e.angle ? t : e;
 }
 
 }  // namespace binpick::scenes

@@ -39,12 +39,6 @@ constexpr double teach_exposure = 0.75;
 
 constexpr double deg(double rad) { return rad * 180 / M_PI; }
 
-double step_top(const sim::SteppedDisc& disc, std::size_t index) {
-  double top = 0;
-  for (std::size_t i = 0; i <= index; ++i) top += disc.steps[i].height;
-  return top;
-}
-
 // In-image angle of `axis_world` at `point_world`: the direction a 1 mm step along it takes
 // in the distorted image.
 double image_angle_deg(const geometry::CameraModel& camera,
@@ -63,23 +57,13 @@ bool same_camera(const geometry::CameraModel& a, const geometry::CameraModel& b)
 }  // namespace
 
 TaughtFace taught_face(const sim::Part& part) {
+  // The models' own face (their origin is its centre); a stepped disc's hole circle gives it
+  // its angle, a plain ring has none, a rod's shape repeats under no turn about z.
   TaughtFace face;
+  face.centre = sim::taught_face_centre(part);
   if (const auto* disc = std::get_if<sim::SteppedDisc>(&part.shape)) {
-    face.symmetry = 0;
-    std::size_t step = disc->steps.size() - 1;
-    if (disc->hole_circle) {
-      // The holes open into the highest step whose ring holds them; they give the face
-      // its angle.
-      const double outer = disc->hole_circle->diameter / 2 + disc->hole_circle->hole_diameter / 2;
-      while (step > 0 && disc->steps[step].diameter / 2 <= outer) --step;
-      face.symmetry = disc->hole_circle->count;
-    }
-    face.centre = {0, 0, step_top(*disc, step)};
-    return face;
+    face.symmetry = disc->hole_circle ? disc->hole_circle->count : 0;
   }
-  const auto& rod = std::get<sim::Rod>(part.shape);
-  face.centre = {rod.length / 2, 0, rod.thickness};
-  face.symmetry = 1;
   return face;
 }
 

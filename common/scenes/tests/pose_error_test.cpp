@@ -35,6 +35,24 @@ TEST(PoseError, AngleIsTakenOverTheSymmetry) {
   EXPECT_NEAR(scenes::pose_error(tilted, truth, 5).angle / deg, 0.3, 1e-6);
 }
 
+TEST(PoseError, APartThatTurnsOverOntoItselfIsScoredEitherWayUp) {
+  // A 20 mm rod lying upside down: its frame's origin on top, its z down.
+  const Eigen::Isometry3d turn =
+      Eigen::Translation3d(0, 0, 0.02) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  const auto truth =
+      pose(0.6, 0.1, 0.02, 30 * deg) * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX());
+  // Measured as lying upright, 0.2 mm and 0.1° off.
+  const auto est = pose(0.6002, 0.1, 0, 30.1 * deg);
+  const auto plain = scenes::pose_error(est, truth, 1);
+  EXPECT_NEAR(plain.position, 0.02, 1e-3);
+  EXPECT_NEAR(plain.angle / deg, 180, 0.2);
+  const auto either = scenes::pose_error(est, truth, 1, turn);
+  EXPECT_NEAR(either.position, 0.0002, 1e-9);
+  EXPECT_NEAR(either.angle / deg, 0.1, 1e-6);
+  // Upright truth: the turn does not help a wrong estimate.
+  EXPECT_NEAR(scenes::pose_error(est, pose(0.6, 0.1, 0, 40 * deg), 1, turn).angle / deg, 9.9, 1e-6);
+}
+
 TEST(PoseError, NegativeSymmetryIsRejected) {
   EXPECT_THROW(scenes::pose_error(pose(0, 0, 0, 0), pose(0, 0, 0, 0), -1), std::invalid_argument);
 }

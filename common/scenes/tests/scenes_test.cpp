@@ -57,7 +57,8 @@ TEST(TaughtFace, IsTheFaceTheHolesOpenIntoOrTheRodsTop) {
   EXPECT_NEAR(disc_face.centre.z(), 0.067, 1e-9);  // the hat's top
   EXPECT_EQ(disc_face.symmetry, 5);
   const auto rod_face = taught_face(parts[2].part);
-  EXPECT_NEAR(rod_face.centre.x(), 0.075, 1e-9);
+  // Between the eyes, where the models' origin is (sim::taught_face_centre).
+  EXPECT_NEAR(rod_face.centre.x(), (150.0 * 150 - 29 * 29) / 300 * 1e-3, 1e-9);
   EXPECT_NEAR(rod_face.centre.z(), 0.020, 1e-9);
   EXPECT_EQ(rod_face.symmetry, 1);
 }

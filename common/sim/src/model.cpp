@@ -1,4 +1,5 @@
 // What the twin derives from a part description: mesh, collision boxes, mass, features.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -223,10 +224,11 @@ std::vector<Box> make_collision_boxes(const Part& part) {
     boxes.push_back(make_box({(a + b) / 2, 0, t / 2}, 0,
                              {(b - a) / 2, std::max(width(a), width(b)) / 2, t / 2}));
   }
+  // Bosses as rings too: a square block's flat side would stand a rod on its edge, which a
+  // round boss does not.
   for (const Boss& boss : rod.bosses) {
-    const double r =
-        shape::polygon_radius(boss.diameter / 2, shape::circle_segments(boss.diameter / 2, chord));
-    boxes.push_back(make_box({boss.centre.x(), boss.centre.y(), t / 2}, 0, {r, r, t / 2}));
+    add_ring_boxes(boxes, boss.centre, boss.hole_diameter / 2, boss.diameter / 2, 0, t,
+                   std::max(4, k / 8 * 4), chord);
   }
   return boxes;
 }
@@ -268,27 +270,108 @@ Eigen::Isometry3d turned_over_about_x() {
   return Eigen::Isometry3d(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()));
 }
 
-Eigen::Vector3d taught_face_centre(const Part& part, Face face) {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  double best_z = 0;
-  std::size_t best_count = 0, top = 0;
-  const double up = face == Face::top ? 1 : -1;
-  const auto on_top = [up](const Feature& f) { return up * f.normal.z() > 0.999; };
+namespace {
+
+bool looks_along(const Feature& f, Face face) {
+  return (face == Face::top ? 1 : -1) * f.normal.z() > 0.999;
+}
+
+struct Circle {
+  Eigen::Vector2d centre;
+  double radius = 0;
+  bool holds(const Eigen::Vector2d& p) const { return (p - centre).norm() <= radius + 1e-12; }
+};
+
+Circle circle_on(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return {(a + b) / 2, (a - b).norm() / 2};
+}
+
+// Through three points; of the widest pair when they lie on one line.
+Circle circle_through(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                      const Eigen::Vector2d& c) {
+  const Eigen::Vector2d u = b - a, v = c - a;
+  const double d = 2 * (u.x() * v.y() - u.y() * v.x());
+  if (std::abs(d) < 1e-15) {
+    Circle widest = circle_on(a, b);
+    for (const Circle& w : {circle_on(a, c), circle_on(b, c)}) {
+      if (w.radius > widest.radius) widest = w;
+    }
+    return widest;
+  }
+  const Eigen::Vector2d m((v.y() * u.squaredNorm() - u.y() * v.squaredNorm()) / d,
+                          (u.x() * v.squaredNorm() - v.x() * u.squaredNorm()) / d);
+  return {a + m, m.norm()};
+}
+
+// The smallest circle holding `points` (Welzl's incremental construction; a part has a few
+// dozen features at most).
+Circle smallest_circle(const std::vector<Eigen::Vector2d>& p) {
+  Circle c{p.empty() ? Eigen::Vector2d::Zero() : p[0], 0};
+  for (std::size_t i = 1; i < p.size(); ++i) {
+    if (c.holds(p[i])) continue;
+    c = {p[i], 0};
+    for (std::size_t j = 0; j < i; ++j) {
+      if (c.holds(p[j])) continue;
+      c = circle_on(p[i], p[j]);
+      for (std::size_t k = 0; k < j; ++k) {
+        if (!c.holds(p[k])) c = circle_through(p[i], p[j], p[k]);
+      }
+    }
+  }
+  return c;
+}
+
+Eigen::Vector2d face_middle(const Part& part, Face face) {
+  std::vector<Eigen::Vector2d> centres;
   for (const Feature& f : part.features) {
-    if (!on_top(f)) continue;
-    sum += f.position;
-    ++top;
+    if (looks_along(f, face)) centres.push_back(f.position.head<2>());
+  }
+  return smallest_circle(centres).centre;
+}
+
+}  // namespace
+
+std::optional<Eigen::Isometry3d> turned_over_symmetry(const Part& part) {
+  const auto* rod = std::get_if<Rod>(&part.shape);
+  if (!rod) return std::nullopt;
+  for (const Boss& b : rod->bosses) {
+    const bool mirrored = std::any_of(rod->bosses.begin(), rod->bosses.end(), [&](const Boss& m) {
+      return (m.centre - Eigen::Vector2d(b.centre.x(), -b.centre.y())).norm() < 1e-6 &&
+             std::abs(m.diameter - b.diameter) < 1e-6 &&
+             std::abs(m.hole_diameter - b.hole_diameter) < 1e-6;
+    });
+    if (!mirrored) return std::nullopt;
+  }
+  return Eigen::Translation3d(0, 0, rod->thickness) * turned_over_about_x();
+}
+
+Eigen::Vector3d taught_face_centre(const Part& part, Face face) {
+  double best_z = 0;
+  std::size_t best_count = 0;
+  for (const Feature& f : part.features) {
+    if (!looks_along(f, face)) continue;
     std::size_t count = 0;
     for (const Feature& g : part.features) {
-      count += on_top(g) && std::abs(g.position.z() - f.position.z()) < 1e-5;
+      count += looks_along(g, face) && std::abs(g.position.z() - f.position.z()) < 1e-5;
     }
     if (count > best_count) {
       best_count = count;
       best_z = f.position.z();
     }
   }
-  sum /= static_cast<double>(std::max<std::size_t>(1, top));
-  return {sum.x(), sum.y(), best_z};
+  const Eigen::Vector2d middle = face_middle(part, face);
+  return {middle.x(), middle.y(), best_z};
+}
+
+double taught_face_radius(const Part& part, Face face) {
+  const Eigen::Vector2d middle = face_middle(part, face);
+  double radius = 0;
+  for (const Feature& f : part.features) {
+    if (looks_along(f, face)) {
+      radius = std::max(radius, (f.position.head<2>() - middle).norm() + f.radius);
+    }
+  }
+  return radius;
 }
 
 PartModel make_part_model(Part part) {

@@ -211,6 +211,8 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
       Eigen::Isometry3d(Eigen::Translation3d(0, 0, 10 * mm)), 1e-12));
   // The taught face is the flange's top, where the hole circle is.
   EXPECT_TRUE(sim::taught_face_centre(hub.part).isApprox(Eigen::Vector3d(0, 0, 12 * mm), 1e-12));
+  EXPECT_NEAR(sim::taught_face_radius(hub.part), (50 + 6.5) * mm, 1e-12);
+  EXPECT_NEAR(sim::taught_face_radius(hub.part, Face::bottom), (50 + 6.5) * mm, 1e-12);
 }
 
 TEST(Part, BrakeDiscHolesOpenOnTheHat) {
@@ -241,6 +243,25 @@ TEST(Part, ConnectingRodFeaturesAreTheEyesAndCapBolts) {
   // Symmetric about the rod's axis, heavier at the big end.
   EXPECT_NEAR(rod.mass.centre_of_mass.y(), 0, 1e-6);
   EXPECT_LT(rod.mass.centre_of_mass.x(), 75 * mm);
+  // The taught face's middle: the centre of the circle through the small eye and the cap
+  // bolts (x² + 29² = (150 - x)²), which also holds the big eye; the big eye's bore reaches
+  // furthest from it.
+  const double middle_mm = (150.0 * 150 - 29 * 29) / 300;
+  EXPECT_TRUE(taught_face_centre(rod.part).isApprox(Eigen::Vector3d(middle_mm, 0, 20) * mm, 1e-12));
+  EXPECT_NEAR(taught_face_radius(rod.part), (middle_mm + 20) * mm, 1e-12);
+  // Turned over about its axis through its mid-plane, the rod is the same solid: every vertex
+  // of its mesh lands on one.
+  const auto turn = turned_over_symmetry(rod.part);
+  ASSERT_TRUE(turn);
+  for (const auto& v : rod.mesh.vertices) {
+    double nearest = 1;
+    for (const auto& w : rod.mesh.vertices) nearest = std::min(nearest, (*turn * v - w).norm());
+    ASSERT_LT(nearest, 1e-9) << v.transpose();
+  }
+  auto one_boss = rod.part;
+  std::get<Rod>(one_boss.shape).bosses.pop_back();
+  EXPECT_FALSE(turned_over_symmetry(one_boss));
+  EXPECT_FALSE(turned_over_symmetry(load_part(part_path("wheel_hub"))));
 }
 
 TEST(Part, ANewPartOfAKnownKindNeedsOnlyAFile) {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -92,6 +93,25 @@ TEST(PoseEstimatorNode, AnswersFineFramesAndRejectsBadOnes) {
       EXPECT_NE(std::string(e.what()).find("fine_0.yml"), std::string::npos) << e.what();
     }
     std::filesystem::rename(good, model);
+  }
+
+  // The fine views' surface is searched either side of the fine models' distances, unless
+  // the settings give the range.
+  {
+    const auto r = cell::read_registration(data, "wheel_hub");
+    const auto [nearest, farthest] =
+        std::minmax_element(r.fine_models.begin(), r.fine_models.end(),
+                            [](const auto& a, const auto& b) { return a.distance < b.distance; });
+    const auto models = pose_estimator::load_cell_models(data, {});
+    ASSERT_TRUE(models.surface);
+    EXPECT_DOUBLE_EQ(models.surface->options().min_depth,
+                     nearest->distance - pose_estimator::kSurfaceDepthMargin);
+    EXPECT_DOUBLE_EQ(models.surface->options().max_depth,
+                     farthest->distance + pose_estimator::kSurfaceDepthMargin);
+    pose_estimator::NodeSettings set;
+    set.surface->min_depth = 0.3;
+    set.surface->max_depth = 1.1;
+    EXPECT_DOUBLE_EQ(pose_estimator::load_cell_models(data, set).surface->options().max_depth, 1.1);
   }
 
   const int domain = testkit::next_domain();

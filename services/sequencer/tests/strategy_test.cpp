@@ -147,10 +147,9 @@ TEST(Geometry, TiltedViewsLookAtTheSamePointFromTheSameDistance) {
   g.rig_centre_in_camera = Eigen::Vector3d(0.05, 0, 0);  // a 100 mm baseline
   const Eigen::Vector3d target(0.1, -0.05, 0.06);
   for (const Tilt& tilt : Settings{}.tilts) {
-    const auto camera = fine_camera(g, target, &tilt);
+    const auto camera = fine_camera(g, target, 0.5, &tilt);
     // The rig's centre, not the left camera, looks at the target.
-    const Eigen::Vector3d seen =
-        camera * (g.rig_centre_in_camera + Eigen::Vector3d(0, 0, g.fine_distance));
+    const Eigen::Vector3d seen = camera * (g.rig_centre_in_camera + Eigen::Vector3d(0, 0, 0.5));
     EXPECT_LT((seen - target).norm(), 1e-9);
     const double angle = std::acos(camera.linear().col(2).dot(Eigen::Vector3d(0, 0, -1)));
     EXPECT_NEAR(angle, std::abs(tilt.angle), 1e-9);
@@ -158,9 +157,16 @@ TEST(Geometry, TiltedViewsLookAtTheSamePointFromTheSameDistance) {
     const auto flange = flange_for_camera(g, camera);
     EXPECT_LT(((flange * g.camera_in_flange).matrix() - camera.matrix()).norm(), 1e-9);
   }
-  const auto straight = fine_camera(g, target, nullptr);
+  const auto straight = fine_camera(g, target, 0.5, nullptr);
   // Looking down with image x along the bin's x: the left camera sits half a baseline to -x.
   EXPECT_LT((straight.translation() - (target + Eigen::Vector3d(-0.05, 0, 0.5))).norm(), 1e-9);
+}
+
+TEST(Geometry, APartRegisteredWithItsOwnFineDistanceIsSeenFromThere) {
+  auto g = test_geometry();
+  g.part_fine_distance["connecting_rod"] = 0.77;
+  EXPECT_DOUBLE_EQ(fine_distance_of(g, "connecting_rod"), 0.77);
+  EXPECT_DOUBLE_EQ(fine_distance_of(g, "wheel_hub"), g.fine_distance) << "the cell file's";
 }
 
 TEST(Segments, ViasGoWithThePhaseTheyLeadTo) {

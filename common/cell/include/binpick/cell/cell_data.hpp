@@ -82,6 +82,10 @@ struct PartRegistration {
   std::vector<RegisteredModel> fine_models;      // the part in the fine left image (pose)
   Eigen::Isometry3d reference_pose = Eigen::Isometry3d::Identity();    // part frame in base
   Eigen::Isometry3d reference_flange = Eigen::Isometry3d::Identity();  // at its fine view
+  // The fine views' distance: the rig's centre from the taught face's centre [m], at which
+  // the face's features lie whole in both images (pose::fine_view_distance). Absent in files
+  // from before it was recorded: the cell file's poses.fine_distance.
+  std::optional<double> fine_distance;
   std::vector<TaughtGrasp> grasps;
 };
 

@@ -196,6 +196,16 @@ struct RegistrationOptions {
   vision::ObjectFrameOptions frame;
 };
 
+// The fine views' distance for the part: the least one from `least_distance` up (the cell
+// file's poses.fine_distance), in 5 mm steps, at which the whole of each face it is
+// registered with (sim::taught_face_radius about the face's centre, turned any way) lies in
+// both images of `rig`, `margin_px` inside their borders, with the rig's centre straight
+// above the face's centre. The reference rig's images share only ~100 mm across at 0.5 m:
+// a hub's hole circle (113 mm) needs ~0.58 m, a connecting rod's eyes ~0.77 m. Throws
+// vision::VisionError when none up to 5 m fits.
+double fine_view_distance(const sim::Part& part, const geometry::StereoRig& rig,
+                          double least_distance, double margin_px = 20);
+
 // A model trained on a view of a part at a known pose, on the edges of its taught face only:
 // the plane (normal +z) most features lie in (hub: the flange's top, 12 mm up), since a 2D
 // model fits one plane and the match's affine map follows that plane when the part is tilted.

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <optional>
 
 namespace binpick::scenes {
 
@@ -14,8 +15,11 @@ struct PoseError {
 };
 
 // `symmetry`: n-fold about the part's z (1: none); 0: any angle about z (only the tilt of the
-// axis counts).
+// axis counts). `turned_over` (sim::turned_over_symmetry): the part frame's turn onto the same
+// solid upside down; the estimate is then scored against whichever of the truth and the
+// truth turned over is nearer in rotation.
 PoseError pose_error(const Eigen::Isometry3d& estimated, const Eigen::Isometry3d& truth,
-                     int symmetry);
+                     int symmetry,
+                     const std::optional<Eigen::Isometry3d>& turned_over = std::nullopt);
 
 }  // namespace binpick::scenes

@@ -151,12 +151,21 @@ double max_feature_offset_from_line(const std::vector<Feature>& features);
 // bottom (turned over about its x axis).
 enum class Face { top, bottom };
 // The part's taught face: the plane most of the features of `face` (normal +z for the top,
-// -z for the bottom) lie in, centred under their centroid. A rigid 2D pattern fits one plane
-// only, so the overview and fine models keep this face's edges and a match's position is
-// this point's.
+// -z for the bottom) lie in, centred under the middle of those features (the centre of the
+// smallest circle through their centres: a hub's axis, between a rod's eyes). A rigid 2D
+// pattern fits one plane only, so the overview and fine models keep this face's edges and a
+// match's position is this point's; the fine search looks at it.
 Eigen::Vector3d taught_face_centre(const Part& part, Face face = Face::top);
+// The radius about taught_face_centre (in the part's xy plane) within which all of the face's
+// features lie, their circles whole: what a fine view must see of the part.
+double taught_face_radius(const Part& part, Face face = Face::top);
 // Turns the part over about its x axis: the frame in which its bottom face looks up (+z).
 Eigen::Isometry3d turned_over_about_x();
+// The part's own frame turned over onto the same solid, when there is one: a rod whose bosses
+// mirror about its axis, turned over about x through its mid-plane (a stepped disc has
+// none). A pose and that pose times this turn place the same solid: lying upside down, a rod
+// is seen and grasped as if it lay upright.
+std::optional<Eigen::Isometry3d> turned_over_symmetry(const Part& part);
 PartModel make_part_model(Part part);
 
 }  // namespace binpick::sim
