@@ -31,7 +31,9 @@ camera:
 
 poses:
   overview_height_mm: 1400   # left camera above the bin floor, looking down
-  fine_distance_mm: 500      # left camera above a candidate
+  # The fine views' least distance, the rig above a candidate: cell prepare sees each part
+  # from further when its features do not lie whole in both images there (hub 580 mm).
+  fine_distance_mm: 500
 
 # The simulation twin's error model (DESIGN §7 defaults).
 sim:
