@@ -18,6 +18,9 @@ features:
   - {id: hole_3, kind: circle, from: hole, index: 3}
   - {id: hole_4, kind: circle, from: hole, index: 4}
 grasps:
-  # Parallel jaws on the hat's outside, from above.
+  # Parallel jaws on the hat's outside, from above (for a gripper that opens that wide).
   - {id: hat_outside, position_mm: [0, 0, 47], rpy_deg: [180, 0, 0], opening_mm: 175,
      symmetry: {rotational: 5}}
+  # Jaws opening inside the bore, 15 mm below the hat's top.
+  - {id: bore_inside, position_mm: [0, 0, 52], rpy_deg: [180, 0, 0], opening_mm: 60,
+     symmetry: {rotational: 4}}

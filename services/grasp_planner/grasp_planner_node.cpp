@@ -70,10 +70,10 @@ std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
     const cell::PartRegistration registration = cell::read_registration(data, name);
     sim::PartModel model = sim::make_part_model(
         sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
-    const double face_z = sim::taught_face_centre(model.part).z();
+    const Eigen::Vector3d face = sim::taught_face_centre(model.part);
     out.push_back({std::make_shared<const sim::PartModel>(taught_model(
                        std::move(model), registration, data.registration_file(name).string())),
-                   registration.reference_pose, face_z});
+                   registration.reference_pose, face});
   }
   return out;
 }
@@ -104,15 +104,19 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
     // standing on edge has none; then the bin's x).
     const Eigen::Vector3d x = bin_rotation.transpose() * part->reference_pose.linear().col(0);
     const double heading = std::hypot(x.x(), x.y()) > 1e-6 ? std::atan2(x.y(), x.x()) : 0.0;
-    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    pose.translation() = position;
-    pose.linear() =
+    Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+    at.translation() = position;
+    at.linear() =
         bin_rotation *
         Eigen::AngleAxisd(heading + sense * c.angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    // The face's centre, along the floor, where the candidate is.
+    const Eigen::Vector3d& face = part->taught_face_centre;
+    const Eigen::Isometry3d pose = at * Eigen::Translation3d(-face.x(), -face.y(), 0);
     out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(pose), margin});
     // The overview cannot tell an upright part from one upside down (its underside can show
-    // the same pattern): the part is also placed flipped, its underside at the matched face.
-    const Eigen::Isometry3d flipped = pose * Eigen::Translation3d(0, 0, part->taught_face_z) *
+    // the same pattern): the part is also placed flipped, its underside at the matched face
+    // (turned over about x, the face's centre moves to -y).
+    const Eigen::Isometry3d flipped = at * Eigen::Translation3d(-face.x(), face.y(), face.z()) *
                                       Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
     out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(flipped), margin});
   }

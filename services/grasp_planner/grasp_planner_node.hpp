@@ -49,7 +49,9 @@ sim::PartModel taught_model(sim::PartModel model, const cell::PartRegistration& 
 struct RegisteredPart {
   std::shared_ptr<const sim::PartModel> model;
   Eigen::Isometry3d reference_pose = Eigen::Isometry3d::Identity();
-  double taught_face_z = 0;  // height of the taught face in the part frame [m]
+  // The taught face's centre in the part frame [m] (sim::taught_face_centre): where a
+  // candidate's position is (a rod's lies between its eyes, not at its big eye).
+  Eigen::Vector3d taught_face_centre = Eigen::Vector3d::Zero();
 };
 
 // The registered parts named (all registered ones when `parts` is empty), their part files from

@@ -482,15 +482,23 @@ TEST_F(PlannerTest, BeyondTheArmsReachIsRefused) {
 }
 
 TEST_F(PlannerTest, AGraspWiderThanTheGripperIsNoGrasp) {
-  // brake_disc's only taught grasp opens 175 mm; the gripper (binpick-sim's) opens 85 mm.
+  // brake_disc's grasp on the hat's outside opens 175 mm; the gripper (binpick-sim's) opens
+  // 85 mm. With that grasp only:
+  auto outside = std::make_shared<sim::PartModel>(**disc_);
+  outside->part.grasps.resize(1);
+  ASSERT_EQ(outside->part.grasps[0].id, "hat_outside");
   Request r;
   r.part = "brake_disc";
   r.pose = in_bin(at(0, 0, 0));
-  const Plan plan = planner().plan(r);
+  const Plan plan = Planner(bin(), {outside}).plan(r);
   ASSERT_FALSE(plan.ok());
   EXPECT_EQ(plan.refusal, Refusal::no_grasp);
   EXPECT_NE(plan.reason.find("opening 175.0 mm exceeds the gripper's 85.0 mm"), std::string::npos)
       << plan.reason;
+  // The disc's other grasp, inside its bore, is within the gripper's reach.
+  const Plan bore = planner().plan(r);
+  ASSERT_TRUE(bore.ok()) << bore.reason;
+  EXPECT_EQ((*disc_)->part.grasps[static_cast<std::size_t>(bore.grasp)].id, "bore_inside");
 }
 
 TEST_F(PlannerTest, BadInputIsAnErrorThatSaysWhatWasWrong) {

@@ -139,7 +139,8 @@ TEST(RoughNeighbours, OtherCandidatesLieFlatTurnedByTheirImageAngleFromTheRefere
   const auto cell = reference_cell();
   const auto model = std::make_shared<const sim::PartModel>(
       sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml"))));
-  const std::vector<grasp_planner::RegisteredPart> parts{{model, hub_reference, 0.012}};
+  const std::vector<grasp_planner::RegisteredPart> parts{
+      {model, hub_reference, Eigen::Vector3d(0, 0, 0.012)}};
   msg::Candidates cs;
   cs.items = {candidate(1, {0.60, 0.05, 0.02}, 0.3), candidate(2, {0.70, -0.05, 0.01}, -0.5),
               candidate(3, {0.65, 0.0, 0.0}, 0.0, "brake_disc"),
@@ -166,6 +167,30 @@ TEST(RoughNeighbours, OtherCandidatesLieFlatTurnedByTheirImageAngleFromTheRefere
   EXPECT_NEAR(std::atan2(flipped.linear()(1, 0), flipped.linear()(0, 0)), 0.4 - 0.3, 1e-12);
 }
 
+TEST(RoughNeighbours, ARodLiesWithItsFacesCentreWhereItsCandidateIs) {
+  use_source_config();
+  const auto cell = reference_cell();
+  const auto rod = std::make_shared<const sim::PartModel>(sim::make_part_model(
+      sim::load_part(config::default_config_path("parts/connecting_rod.yaml"))));
+  const Eigen::Vector3d face = sim::taught_face_centre(rod->part);
+  ASSERT_GT(face.x(), 0.05) << "between the eyes";
+  const std::vector<grasp_planner::RegisteredPart> parts{
+      {rod, Eigen::Isometry3d::Identity(), face}};
+  msg::Candidates cs;
+  cs.items = {candidate(1, {0.60, 0.05, 0.0}, 0.7, "connecting_rod"),
+              candidate(2, {0.70, -0.05, 0.0}, 0, "connecting_rod")};
+  const auto others = grasp_planner::rough_neighbours(
+      cs, 2, parts, cell::overview_camera_pose(cell), cell.bin, 0.005, {});
+  ASSERT_EQ(others.size(), 2u);
+  // Upright, the face's centre; upside down, the point of the bottom face under it.
+  for (const auto& other : others) {
+    const Eigen::Vector3d at =
+        geometry::from_msg(other.pose) * Eigen::Vector3d(face.x(), face.y(), 0);
+    EXPECT_NEAR(at.x(), 0.60, 1e-12);
+    EXPECT_NEAR(at.y(), 0.05, 1e-12);
+  }
+}
+
 // What rough neighbours cost: settled piles of 20 hubs (the sim's Bullet), every part planned
 // at its true pose with the other parts (a) at their true poses, (b) as an overview's candidates
 // would put them: lying flat, the heading within 3 degrees, the position within 5 mm sideways
@@ -180,7 +205,7 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
       sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml"))));
   const double face_z = sim::taught_face_centre(hub->part).z();
   const std::vector<grasp_planner::RegisteredPart> parts{
-      {hub, Eigen::Isometry3d::Identity(), face_z}};
+      {hub, Eigen::Isometry3d::Identity(), sim::taught_face_centre(hub->part)}};
   const grasp::Planner planner(cell.bin, {hub});
   const auto overview = cell::overview_camera_pose(cell);
   sim::Random random(7);
