@@ -12,6 +12,7 @@
 //   binpick eval accuracy [--part NAME] [--method best|paper3] [--quick] [--json FILE] ...
 //   binpick eval bins [--part NAME] [--bins K] [--parts N] [--seed S] [--json FILE] ...
 //   binpick eval chaos [--kills K] [--seed S] [--parts N] [--json FILE] ...
+#include <algorithm>
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
@@ -404,7 +405,10 @@ int sim_render(ArgReader args) {
 
 int main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 1, argv + argc);
-  if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+  // `binpick <verb> --help` too: the usage holds every verb's options.
+  const bool help = std::any_of(args.begin(), args.end(),
+                                [](const std::string& a) { return a == "--help" || a == "-h"; });
+  if (args.empty() || help || args[0] == "help") {
     std::cout << usage << "\n"
               << binpick::cli::cell_control_usage << "\n"
               << binpick::cli::health_usage;

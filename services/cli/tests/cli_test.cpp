@@ -50,6 +50,10 @@ TEST(Cli, HelpListsTheVerbsAndExitsZero) {
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("bench transport"), std::string::npos);
   EXPECT_NE(r.out.find("--json FILE"), std::string::npos);
+  // After a verb too, where the verb's options are wanted.
+  const auto verb = run_binpick("cell run --help");
+  EXPECT_EQ(verb.exit_code, 0) << verb.err;
+  EXPECT_NE(verb.out.find("options of cell run"), std::string::npos) << verb.out;
 }
 
 TEST(Cli, VersionNamesTheVendor) {
