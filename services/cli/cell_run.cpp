@@ -117,6 +117,7 @@ struct Observed {
   std::vector<std::uint64_t> printed;
   std::vector<Attach> attaches;
   std::optional<msg::sim::World> last_world;
+  int parts_at_start = -1;      // sim: the bin's parts in its first World
   std::set<int> grasped_parts;  // every part the gripper ever took
   std::set<int> placed_parts;   // the parts that left the bin
   int double_grasps = 0;        // a part taken again after it had been taken
@@ -167,7 +168,8 @@ nlohmann::json left_parts(const msg::sim::World& world) {
 }
 
 struct Summary {
-  int parts = 0;
+  int parts = 0;    // in the bin when the run starts
+  int dropped = 0;  // sim: dropped into it (parts that fell out of the bin are gone)
   int picked = 0;
   int left_in_bin = -1;  // sim: parts still in the bin at the end
   // sim: each part left, from the sim's truth (for diagnosis, never seen by the cell)
@@ -216,6 +218,7 @@ nlohmann::json pick_json(const PickLine& line, std::int64_t run_start_ns) {
 void write_json(const std::string& path, const Summary& s) {
   nlohmann::json j = {
       {"parts", s.parts},
+      {"dropped", s.dropped},
       {"picked", s.picked},
       {"not_pickable", s.not_pickable},
       {"attempts", s.attempts},
@@ -444,6 +447,7 @@ int run(const CellRunOptions& o) {
             }
           }
         }
+        if (seen.parts_at_start < 0) seen.parts_at_start = static_cast<int>(w.parts.size());
         seen.last_world = w;
       }});
 
@@ -503,7 +507,7 @@ int run(const CellRunOptions& o) {
   supervisor.stop();
 
   Summary s;
-  s.parts = o.parts;
+  s.parts = s.dropped = o.parts;
   const std::lock_guard lock(seen.mutex);
   std::int64_t run_start_ns = std::numeric_limits<std::int64_t>::max();
   for (const auto& [id, line] : seen.picks) {
@@ -536,6 +540,8 @@ int run(const CellRunOptions& o) {
   s.picks_lost = std::max(0, placed - s.picked);
   s.picks_duplicated = std::max(0, s.picked - placed) + seen.conflicting_records;
   if (injector.active()) s.faults = injector.report();
+  // binpick-sim removes a part that bounced out of the bin while the pile settled.
+  if (seen.parts_at_start >= 0) s.parts = std::min(s.parts, seen.parts_at_start);
   if (seen.last_world) {
     s.left_in_bin = static_cast<int>(seen.last_world->parts.size());
     s.left = left_parts(*seen.last_world);
@@ -561,6 +567,10 @@ int run(const CellRunOptions& o) {
                 << fixed(p.at("z_mm"), 0) << " mm;";
     }
     std::cout << "\n";
+  }
+  if (s.parts < s.dropped) {
+    std::cout << s.dropped - s.parts << " of the " << s.dropped
+              << " parts dropped fell out of the bin while the pile settled\n";
   }
   std::cout << "picked " << s.picked << " of " << s.parts;
   if (s.left_in_bin >= 0) std::cout << " (" << s.left_in_bin << " left in the bin)";

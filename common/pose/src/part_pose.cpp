@@ -139,6 +139,21 @@ std::optional<Eigen::Isometry3d> turned_over(const sim::Part& part) {
          Eigen::Translation3d(0, 0, -*bottom);
 }
 
+// Whether feature `id`, of a part with both faces' features, tells them apart: the part turned
+// over puts it where the other face has none (the hub's bore; not its hole circle).
+bool tells_faces_apart(const sim::Part& part, const std::string& id) {
+  const auto turn = turned_over(part);
+  const auto& fs = part.features;
+  const auto f =
+      std::find_if(fs.begin(), fs.end(), [&](const sim::Feature& g) { return g.id == id; });
+  if (!turn || f == fs.end()) return false;
+  const bool top = f->normal.z() > 0;
+  const Eigen::Vector3d turned = (top ? turn->inverse() : *turn) * f->position;
+  return std::none_of(fs.begin(), fs.end(), [&](const sim::Feature& g) {
+    return (g.normal.z() > 0) != top && (g.position - turned).norm() < kSamePlace;
+  });
+}
+
 }  // namespace
 
 geometry::StereoRig load_rig(const cell::CellData& data) {
@@ -161,9 +176,12 @@ std::vector<vision::ShapeModel> load_fine_models(const cell::CellData& data,
   return models;
 }
 
+sim::Face face_seen(const Eigen::Isometry3d& part_in_camera) {
+  return part_in_camera.linear()(2, 2) > 0 ? sim::Face::bottom : sim::Face::top;
+}
+
 sim::Face model_face(const cell::RegisteredModel& model) {
-  return model.part_in_camera && model.part_in_camera->linear()(2, 2) > 0 ? sim::Face::bottom
-                                                                          : sim::Face::top;
+  return model.part_in_camera ? face_seen(*model.part_in_camera) : sim::Face::top;
 }
 
 int feature_symmetry(const sim::Part& part) {
@@ -196,7 +214,10 @@ PartPoseEstimator::PartPoseEstimator(sim::PartModel part, cell::PartRegistration
       models_(std::move(fine_models)),
       options_(std::move(options)),
       part_features_(detail::part_features(part_.part)),
-      symmetry_(feature_symmetry(part_.part)) {
+      symmetry_(feature_symmetry(part_.part)),
+      faces_told_by_features_(
+          std::any_of(part_.part.features.begin(), part_.part.features.end(),
+                      [&](const sim::Feature& f) { return tells_faces_apart(part_.part, f.id); })) {
   if (models_.empty()) throw vision::VisionError("registration: no fine model");
   if (models_.size() != registration_.fine_models.size()) {
     throw vision::VisionError("registration: " + std::to_string(registration_.fine_models.size()) +
@@ -446,24 +467,22 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
     none.pose.status = vision::PoseStatus::too_few_features;
     auto other = refine(std::move(none), chosen.pose.in_camera * *turn,
                         std::max(1, options_.refinement_passes));
-    const auto& fs = part_.part.features;
     const auto tells_apart = [&](const vision::ObjectPose& pose) {
-      if (pose.status != vision::PoseStatus::ok) return false;
-      return std::any_of(pose.features_used.begin(), pose.features_used.end(), [&](const auto& id) {
-        const auto f =
-            std::find_if(fs.begin(), fs.end(), [&](const sim::Feature& g) { return g.id == id; });
-        const bool top = f->normal.z() > 0;
-        const Eigen::Vector3d turned = (top ? turn->inverse() : *turn) * f->position;
-        return std::none_of(fs.begin(), fs.end(), [&](const sim::Feature& g) {
-          return (g.normal.z() > 0) != top && (g.position - turned).norm() < kSamePlace;
-        });
-      });
+      return pose.status == vision::PoseStatus::ok &&
+             std::any_of(pose.features_used.begin(), pose.features_used.end(),
+                         [&](const std::string& id) { return tells_faces_apart(part_.part, id); });
     };
     const bool this_face = tells_apart(chosen.pose);
     const bool other_face = tells_apart(other.pose);
+    // A part no feature of which tells the faces apart (a brake disc's bore and holes lie in
+    // one plane either way up) lies with the face both the overview's model and the fine
+    // model showed. (A hub whose bore was not found is not guessed: its models, mostly of the
+    // hole circle, then agree on the wrong face as often.)
+    const bool models_agree =
+        !faces_told_by_features_ && hint.face && *hint.face == face_seen(chosen.pose.in_camera);
     if (other_face && !this_face) {
       chosen = std::move(other);
-    } else if (this_face == other_face) {
+    } else if (this_face == other_face && (this_face || !models_agree)) {
       ambiguity = "face ambiguous: the top face fits with " +
                   std::to_string(chosen.pose.features_used.size()) + " features, the bottom with " +
                   (other.pose.status == vision::PoseStatus::ok

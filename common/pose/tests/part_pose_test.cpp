@@ -416,7 +416,7 @@ TEST_F(PartPoseTest, TheUpsideDownFaceRegisteredHasItsOwnModel) {
 
 // Without the bore both faces show five coplanar holes on a circle: either face fits, and the
 // fine search says so rather than guess (upright or upside down).
-TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguous) {
+TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguousUnlessBothModelsShowOne) {
   ASSERT_TRUE(fine_->ok) << fine_->reason;
   const auto is_bore = [](const std::string& id) { return id.rfind("bore", 0) == 0; };
   auto part = cell_->hub().part;
@@ -437,6 +437,20 @@ TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguous) {
     const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
     EXPECT_FALSE(result.ok);
     EXPECT_EQ(result.reason.rfind("face ambiguous", 0), 0U) << result.reason;
+    // The overview's face decides when the fine model (here one of the top face) shows the
+    // same: the upright part is measured; for the one upside down they disagree.
+    const bool upright = truth.linear()(2, 2) > 0;
+    const auto hinted = estimator.estimate(view, cell_->calibrated(),
+                                           {.position_in_base = hint,
+                                            .angle = std::nullopt,
+                                            .face = upright ? sim::Face::top : sim::Face::bottom});
+    EXPECT_EQ(hinted.ok, upright) << hinted.reason;
+    if (upright) {
+      EXPECT_LT((hinted.object.in_base.translation() - truth.translation()).norm(), 1e-3);
+      EXPECT_LT(rotation_error_deg(truth, hinted.object.in_base, 5), 0.5);  // holes only
+    } else {
+      EXPECT_EQ(hinted.reason.rfind("face ambiguous", 0), 0U) << hinted.reason;
+    }
   }
 }
 

@@ -217,10 +217,14 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
 
 TEST(Part, BrakeDiscHolesOpenOnTheHat) {
   const Part disc = load_part(part_path("brake_disc"));
-  ASSERT_EQ(disc.features.size(), 6u);
+  ASSERT_EQ(disc.features.size(), 12u);
   EXPECT_TRUE(disc.features[1].position.isApprox(Eigen::Vector3d(57, 0, 67) * mm));
   EXPECT_DOUBLE_EQ(disc.features[1].radius, 7 * mm);
   EXPECT_TRUE(disc.features[0].position.isApprox(Eigen::Vector3d(0, 0, 67) * mm));
+  // Through the friction ring too: the underside shows them.
+  EXPECT_EQ(disc.features[7].id, "hole_0_bottom");
+  EXPECT_TRUE(disc.features[7].position.isApprox(Eigen::Vector3d(57, 0, 0) * mm));
+  EXPECT_TRUE(disc.features[7].normal.isApprox(-Eigen::Vector3d::UnitZ()));
 }
 
 TEST(Part, ConnectingRodFeaturesAreTheEyesAndCapBolts) {

@@ -58,6 +58,9 @@ std::vector<vision::ShapeModel> load_fine_models(const cell::CellData& data,
 // The face of the part a model was trained on: bottom when the part's z pointed away from
 // the camera (lying upside down); top for models without their training pose (older files).
 sim::Face model_face(const cell::RegisteredModel& model);
+// The face a camera sees of a part at `part_in_camera`: the top when the part's z points
+// back at the camera.
+sim::Face face_seen(const Eigen::Isometry3d& part_in_camera);
 
 // The part's rotational symmetry about its z axis as the features see it: n holes on a
 // circle give n, a rod 1; 0 means any angle (no off-axis feature).
@@ -154,7 +157,10 @@ class PartPoseEstimator {
   // measured as lying either way up: its bottom face's features predicted from the first
   // pose turned over, and the face whose validated features include one that tells the faces
   // apart (the hub's bore; not its hole circle) taken, part z pointing down when upside down;
-  // when neither or both do, the reason is "face ambiguous: ...", never a mirrored pose.
+  // for a part none of whose features does (a brake disc's bore and holes lie in one plane
+  // either way up), the face the fine model that matched shows, if the hint's face (the
+  // overview model's) is the same; else, and when both do, the reason is "face ambiguous:
+  // ...", never a mirrored pose.
   // `rig`: the calibrated rig with its hand-eye transform. Bad images
   // (empty, not CV_8UC1, not the rig's size) are a reason ("left image: ..."), not an
   // exception; so are a part not found and a feature set that fails validation.
@@ -174,7 +180,8 @@ class PartPoseEstimator {
   std::vector<std::vector<vision::ShapeModel>> single_models_;  // the right image's search
   FineSearchOptions options_;
   std::vector<vision::PartFeature> part_features_;
-  int symmetry_ = 1;  // of the features about the part's z (feature_symmetry)
+  int symmetry_ = 1;                     // of the features about the part's z (feature_symmetry)
+  bool faces_told_by_features_ = false;  // some feature tells the faces apart (the hub's bore)
   vision::ShapeMatcher matcher_;
 };
 
