@@ -623,15 +623,14 @@ struct FaceRegistration {
 // to `registration`; their files are numbered on from those already there.
 FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell, const Options& o,
                                const cell::CellData& data, const std::filesystem::path& work_dir,
-                               const sim::PartModel& part, sim::Face face,
-                               std::optional<double> exposure,
+                               const geometry::StereoRig& rig, const sim::PartModel& part,
+                               sim::Face face, std::optional<double> exposure,
                                cell::PartRegistration& registration) {
   const double fine = registration.fine_distance.value_or(cell.poses.fine_distance);
   const std::string& name = part.part.name;
   const bool top = face == sim::Face::top;
   const std::string scene_name = top ? "reference" : "reference-upside-down";
   const std::string prefix = top ? "" : "upside-down-";
-  const auto rig = pose::load_rig(data);
   const Eigen::Isometry3d flange_to_left = rig.left_in_flange.inverse();
   const double height = sim::top_height(part.mesh);
 
@@ -752,7 +751,7 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
             << *registration.fine_distance * 1e3 << " mm: its faces' features whole in both images"
             << std::endl;
   const auto top =
-      register_face(client, cell, o, data, work_dir, part, sim::Face::top, {}, registration);
+      register_face(client, cell, o, data, work_dir, rig, part, sim::Face::top, {}, registration);
   registration.reference_pose = top.fine.reference_pose;
   registration.reference_flange = top.fine.reference_flange;
   json report = {{"part", name},
@@ -766,7 +765,7 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
   const bool has_bottom = std::any_of(part.part.features.begin(), part.part.features.end(),
                                       [](const sim::Feature& f) { return f.normal.z() < -0.999; });
   if (has_bottom) {
-    const auto bottom = register_face(client, cell, o, data, work_dir, part, sim::Face::bottom,
+    const auto bottom = register_face(client, cell, o, data, work_dir, rig, part, sim::Face::bottom,
                                       top.exposure, registration);
     report["upside_down"] = {{"pose", pose_json(bottom.fine.reference_pose)},
                              {"features_used", bottom.fine.object.features_used},

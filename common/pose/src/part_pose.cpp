@@ -106,24 +106,14 @@ struct FaceFit {
   std::vector<detail::Measured> measured;
 };
 
-// The z of the plane most of one face's features lie in (top: normal +z, bottom: -z), or
+// The z of the plane most of one face's features lie in (sim::taught_face_centre's), or
 // nullopt when the part declares no feature on that face.
-std::optional<double> face_plane(const sim::Part& part, bool top) {
-  std::optional<double> z;
-  std::size_t best = 0;
-  const auto on_face = [&](const sim::Feature& f) { return (top ? 1 : -1) * f.normal.z() > 0.999; };
-  for (const auto& f : part.features) {
-    if (!on_face(f)) continue;
-    const auto count =
-        std::count_if(part.features.begin(), part.features.end(), [&](const sim::Feature& g) {
-          return on_face(g) && std::abs(g.position.z() - f.position.z()) < 1e-5;
-        });
-    if (static_cast<std::size_t>(count) > best) {
-      best = static_cast<std::size_t>(count);
-      z = f.position.z();
-    }
-  }
-  return z;
+std::optional<double> face_plane(const sim::Part& part, sim::Face face) {
+  const double up = face == sim::Face::top ? 1 : -1;
+  const bool any = std::any_of(part.features.begin(), part.features.end(),
+                               [up](const sim::Feature& f) { return up * f.normal.z() > 0.999; });
+  if (!any) return std::nullopt;
+  return sim::taught_face_centre(part, face).z();
 }
 
 // The part turned over about its x axis, its bottom face's plane where its top face's was: the
@@ -131,8 +121,8 @@ std::optional<double> face_plane(const sim::Part& part, bool top) {
 // (a coplanar, mirror-symmetric set such as a hole circle fits either face). nullopt when the
 // part declares no bottom-face feature.
 std::optional<Eigen::Isometry3d> turned_over(const sim::Part& part) {
-  const auto top = face_plane(part, true);
-  const auto bottom = face_plane(part, false);
+  const auto top = face_plane(part, sim::Face::top);
+  const auto bottom = face_plane(part, sim::Face::bottom);
   if (!top || !bottom) return std::nullopt;
   return Eigen::Translation3d(0, 0, *top) *
          Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()) *
