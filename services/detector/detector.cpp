@@ -1,5 +1,7 @@
 #include "detector.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -97,9 +99,66 @@ Detection CandidateDetector::detect(const cv::Mat& image, const Eigen::Isometry3
     const Eigen::Vector3d p =
         rough_position(cam, camera_pose, bin_, {m.x_px, m.y_px}, model.distance_m / m.scale);
     c.position = {p.x(), p.y(), p.z()};
+    const Eigen::Vector3d n =
+        seen_face_normal(model.part_in_camera, c.angle, m.transform, camera_pose);
+    c.face_normal = {n.x(), n.y(), n.z()};
     d.candidates.push_back(std::move(c));
   }
   return d;
+}
+
+Eigen::Vector3d seen_face_normal(const std::optional<Eigen::Isometry3d>& part_in_camera,
+                                 double angle, const cv::Matx22d& transform,
+                                 const Eigen::Isometry3d& camera_pose) {
+  Eigen::Vector3d n = -Eigen::Vector3d::UnitZ();
+  if (part_in_camera) n = part_in_camera->linear().col(2);
+  // The face towards the camera: its normal points back along the optical axis.
+  if (n.z() > 0) n = -n;
+  n = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) * n;
+  Eigen::Matrix2d a;
+  a << transform(0, 0), transform(0, 1), transform(1, 0), transform(1, 1);
+  const Eigen::JacobiSVD<Eigen::Matrix2d> svd(a, Eigen::ComputeFullU);
+  const auto s = svd.singularValues();
+  if (s(0) > 0) {
+    // A plane leaning by t looks cos(t) as long across the direction it keeps.
+    const double lean = std::acos(std::clamp(s(1) / s(0), 0.0, 1.0));
+    const Eigen::Vector2d kept = svd.matrixU().col(0);
+    n = Eigen::AngleAxisd(lean, Eigen::Vector3d(kept.x(), kept.y(), 0)) * n;
+  }
+  return camera_pose.linear() * n;
+}
+
+void resolve_face_normals(std::vector<msg::Candidate>& candidates,
+                          const std::vector<Eigen::Vector3d>& surface,
+                          const Eigen::Isometry3d& camera_pose, double radius,
+                          std::size_t min_points) {
+  const Eigen::Vector3d axis = camera_pose.linear().col(2);
+  const double min_lean = std::sin(5 * std::numbers::pi / 180);
+  for (auto& c : candidates) {
+    const Eigen::Vector3d n(c.face_normal.x, c.face_normal.y, c.face_normal.z);
+    const Eigen::Vector3d across = n - n.dot(axis) * axis;
+    if (across.norm() < min_lean) continue;
+    const Eigen::Vector2d at(c.position.x, c.position.y);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    std::vector<Eigen::Vector3d> near;
+    for (const auto& p : surface) {
+      if ((p.head<2>() - at).norm() <= radius) {
+        near.push_back(p);
+        mean += p;
+      }
+    }
+    if (near.size() < min_points) continue;
+    mean /= static_cast<double>(near.size());
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (const auto& p : near) scatter += (p - mean) * (p - mean).transpose();
+    // The plane's normal: the direction of least spread (eigenvalues ascending).
+    const Eigen::Vector3d plane =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
+    const Eigen::Vector3d mirrored = n - 2 * across;
+    if (std::abs(mirrored.dot(plane)) > std::abs(n.dot(plane))) {
+      c.face_normal = {mirrored.x(), mirrored.y(), mirrored.z()};
+    }
+  }
 }
 
 cv::Rect bin_region(const geometry::CameraModel& camera, const Eigen::Isometry3d& camera_pose,
@@ -180,6 +239,7 @@ std::vector<OverviewModel> load_overview_models(const cell::CellData& data,
       m.part = name;
       m.model_id = static_cast<std::uint32_t>(i);
       m.distance_m = r.distance;
+      m.part_in_camera = r.part_in_camera;
       try {
         m.model = vision::load_shape_model((data.part_folder(name) / r.file).string());
       } catch (const vision::VisionError& e) {

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -42,6 +43,9 @@ struct OverviewModel {
   std::uint32_t model_id = 0;  // index into the part's overview_models (Candidate.model_id)
   vision::ShapeModel model;
   double distance_m = 0;  // cell::RegisteredModel::distance
+  // The part in the camera when the model was trained (cell::RegisteredModel): the face the
+  // model shows, and how it leans. Unset: taken as facing the camera.
+  std::optional<Eigen::Isometry3d> part_in_camera;
 };
 
 // The left camera as calibrated: intrinsics from stereo.yaml, pose on the flange from
@@ -92,6 +96,27 @@ class CandidateDetector {
   vision::SearchOptions search_;
   vision::ShapeMatcher matcher_;
 };
+
+// The outward normal (base frame) of the face a match shows, seen by the camera at
+// `camera_pose`: the normal of the model's face (`part_in_camera`, the part's z or its
+// opposite, whichever looks at the camera; unset: straight at the camera) turned about the
+// optical axis by the match's `angle` [rad], then leaned as far as the match's affine map
+// `transform` (model to image offsets) foreshortens it, about the direction it keeps (which
+// way is not told: resolve_face_normals).
+Eigen::Vector3d seen_face_normal(const std::optional<Eigen::Isometry3d>& part_in_camera,
+                                 double angle, const cv::Matx22d& transform,
+                                 const Eigen::Isometry3d& camera_pose);
+
+// A foreshortened face looks the same leaning either way across its squeezed axis: its
+// candidate's normal (seen_face_normal) may be mirrored. Where at least `min_points` of the
+// overview's surface (base frame) lie within `radius` of a candidate's position along the
+// floor, the normal of the plane fitted through them picks the side: the candidate's face
+// normal is mirrored about the camera's optical axis at `camera_pose` when the mirror lies
+// nearer that plane's. Candidates without a normal, or leaning less than 5°, stay.
+void resolve_face_normals(std::vector<msg::Candidate>& candidates,
+                          const std::vector<Eigen::Vector3d>& surface,
+                          const Eigen::Isometry3d& camera_pose, double radius = 0.05,
+                          std::size_t min_points = 8);
 
 // The bin's image region: the inner corners of the bin at floor and rim height projected
 // through the camera (distortion included), their bounding rectangle clipped to the image.

@@ -112,10 +112,13 @@ msg::Candidates DetectorNode::answer(const msg::StereoFrame& frame) {
     // A right image that cannot be matched costs the surface, not the candidates.
     try {
       const Eigen::Isometry3d left_in_base = flange * surface_->left_in_flange;
+      std::vector<Eigen::Vector3d> points;
       for (const Eigen::Vector3f& p : surface.get()) {
         const Eigen::Vector3d b = left_in_base * p.cast<double>();
+        points.push_back(b);
         reply.surface.push_back({b.x(), b.y(), b.z()});
       }
+      resolve_face_normals(reply.items, points, left_in_base);
       BINPICK_LOG(debug, id) << reply.surface.size() << " surface points";
     } catch (const std::exception& e) {
       BINPICK_LOG(warn, id) << "no surface of the overview: " << e.what();

@@ -80,6 +80,8 @@ void emit_candidate(YAML::Emitter& y, const msg::Candidate& c) {
     << YAML::Value << c.scale << YAML::Key << "score" << YAML::Value << c.score << YAML::Key
     << "position_m" << YAML::Value;
   emit_vector(y, c.position);
+  y << YAML::Key << "face_normal" << YAML::Value;
+  emit_vector(y, c.face_normal);
   y << YAML::EndMap;
 }
 

@@ -22,6 +22,10 @@ const char* const settings_usage =
     - {axis: x, deg: -30}  refuses, out of its workspace, is skipped)
     - {axis: y, deg: 30}
     - {axis: y, deg: -30}
+  face_view: {min_lean_deg: 20, max_tilt_deg: 40}  a candidate whose face leans more than
+                          min_lean (the detector's match, foreshortened) is seen along its
+                          normal after the straight view, before the tilts; tilted by at most
+                          max_tilt
   max_candidates: 10      candidates tried per overview, in priority order
   priority: height        height: the highest in the pile first (nothing above it to meet);
                           score: the best match first
@@ -30,8 +34,13 @@ const char* const settings_usage =
   max_picks: 0            end the run after this many placed parts (0: no limit)
   max_failed_overviews: 3     overviews in a row without Candidates before the run ends
   max_fruitless_overviews: 3  overviews in a row without a pick before "none pickable"
+  overview_tilts:         the tilted looks, in order (about the bin floor's centre; a look
+    - {axis: x, deg: 30}  the robot refuses is skipped)
+    - {axis: x, deg: -30}
+    - {axis: y, deg: 30}
+    - {axis: y, deg: -30}
   tilted_overviews: 2     an overview without candidates is repeated from up to this many of
-                          the tilts (about the bin floor's centre) before "bin empty"
+                          the overview_tilts before "bin empty"
   tilted_when_none_pickable: true  also before "none pickable" (pile untouched); reaches
                           deeper, beside parts the detector missed (the planner keeps out of
                           the surface the fine view measured)
@@ -56,8 +65,8 @@ Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"deadlines_s", "tries", "tilts", "max_candidates", "priority", "rescan", "max_picks",
-       "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
+      {"deadlines_s", "tries", "tilts", "overview_tilts", "face_view", "max_candidates", "priority",
+       "rescan", "max_picks", "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
        "tilted_when_none_pickable", "overview_surface", "parts_left_points", "save_failures",
        "speeds", "autostart"});
   if (const auto v = top.optional("deadlines_s")) {
@@ -69,15 +78,22 @@ Settings load_settings(const std::string& path) {
     s.state_deadline = m.get("state", s.state_deadline, 0.01, 3600);
   }
   s.tries = static_cast<int>(top.get("tries", std::int64_t{s.tries}, 1, 100));
-  if (const auto v = top.optional("tilts")) {
-    s.tilts.clear();
-    for (const auto& item : v->as_list()) {
-      const auto m = item.as_map({"axis", "deg"});
-      Tilt t;
-      t.axis = m.required("axis").as_choice({"x", "y"}) == 0 ? 'x' : 'y';
-      t.angle = m.required("deg").as_double(-60, 60) * kDeg;
-      s.tilts.push_back(t);
+  for (auto [key, tilts] : {std::pair{"tilts", &s.tilts}, {"overview_tilts", &s.overview_tilts}}) {
+    if (const auto v = top.optional(key)) {
+      tilts->clear();
+      for (const auto& item : v->as_list()) {
+        const auto m = item.as_map({"axis", "deg"});
+        Tilt t;
+        t.axis = m.required("axis").as_choice({"x", "y"}) == 0 ? 'x' : 'y';
+        t.angle = m.required("deg").as_double(-60, 60) * kDeg;
+        tilts->push_back(t);
+      }
     }
+  }
+  if (const auto v = top.optional("face_view")) {
+    const auto m = v->as_map({"min_lean_deg", "max_tilt_deg"});
+    s.face_view_min_lean = m.get("min_lean_deg", s.face_view_min_lean / kDeg, 0, 90) * kDeg;
+    s.face_view_max_tilt = m.get("max_tilt_deg", s.face_view_max_tilt / kDeg, 0, 60) * kDeg;
   }
   s.max_candidates =
       static_cast<int>(top.get("max_candidates", std::int64_t{s.max_candidates}, 1, 1000));
@@ -95,9 +111,9 @@ Settings load_settings(const std::string& path) {
       top.get("max_fruitless_overviews", std::int64_t{s.max_fruitless_overviews}, 1, 1000));
   s.tilted_overviews =
       static_cast<int>(top.get("tilted_overviews", std::int64_t{s.tilted_overviews}, 0, 100));
-  if (s.tilted_overviews > static_cast<int>(s.tilts.size())) {
+  if (s.tilted_overviews > static_cast<int>(s.overview_tilts.size())) {
     top.required("tilted_overviews")
-        .fail("more views than tilts (" + std::to_string(s.tilts.size()) + ")");
+        .fail("more looks than overview_tilts (" + std::to_string(s.overview_tilts.size()) + ")");
   }
   s.tilted_when_none_pickable = top.get("tilted_when_none_pickable", s.tilted_when_none_pickable);
   s.overview_surface = top.get("overview_surface", s.overview_surface);

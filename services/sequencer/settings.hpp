@@ -42,7 +42,13 @@ struct Settings {
                              {'y', 0.2617993877991494}, {'y', -0.2617993877991494},
                              {'x', 0.5235987755982988}, {'x', -0.5235987755982988},
                              {'y', 0.5235987755982988}, {'y', -0.5235987755982988}};
-  int max_candidates = 10;  // tried per overview, in `priority` order
+  // A candidate whose face (Candidate.face_normal) leans more than face_view_min_lean [rad]
+  // from straight up is seen along that normal when the straight view fails, before the
+  // tilts; the view tilted from straight down by at most face_view_max_tilt. (As the first
+  // view it picked fewer: eval bins, 10 bins of 20 hubs, 148 against 155 straight first.)
+  double face_view_min_lean = 0.3490658503988659;  // 20°
+  double face_view_max_tilt = 0.6981317007977318;  // 40°
+  int max_candidates = 10;                         // tried per overview, in `priority` order
   Priority priority = Priority::height;
   Rescan rescan = Rescan::after_pick;
   int max_picks = 0;  // the run ends after this many placed parts; 0: until the bin is empty
@@ -52,10 +58,16 @@ struct Settings {
   // Overviews in a row whose candidates all failed although the pile was touched (a missed
   // grasp): after this many the parts left are reported as not pickable.
   int max_fruitless_overviews = 3;
-  // An overview without candidates is looked at again from up to this many of `tilts` (the
-  // overview camera turned about its axis through the bin floor's centre) before the run ends
-  // "bin empty": parts the straight view misses (a glint, a steep face) are not left behind.
-  // Counted from the last placed part.
+  // An overview without candidates is looked at again from up to this many of
+  // `overview_tilts` (the overview camera turned about its axis through the bin floor's
+  // centre) before the run ends "bin empty": parts the straight view misses (a glint, a
+  // steep face) are not left behind. 30°: a hub tipped over on its rim (~50° askew) is then
+  // ~20° askew from a look its way, within the detector's affine fit. A look the robot refuses
+  // (out of its workspace) is skipped. Counted from the last placed part.
+  std::vector<Tilt> overview_tilts = {{'x', 0.5235987755982988},
+                                      {'x', -0.5235987755982988},
+                                      {'y', 0.5235987755982988},
+                                      {'y', -0.5235987755982988}};
   int tilted_overviews = 2;
   // Also when an overview's candidates all failed with the pile untouched, before "none
   // pickable": it reaches deeper into the pile, beside parts the detector did not see, which

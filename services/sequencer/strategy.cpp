@@ -88,14 +88,40 @@ double fine_distance_of(const Geometry& geometry, const std::string& part) {
   return it == geometry.part_fine_distance.end() ? geometry.fine_distance : it->second;
 }
 
+namespace {
+
+// The rig's centre with the camera axes `axes` looks along their z: it sits `distance` back
+// from the target along that axis.
+Eigen::Isometry3d rig_centre_view(const Eigen::Matrix3d& axes, const Eigen::Vector3d& target,
+                                  double distance) {
+  Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
+  centre.linear() = axes;
+  centre.translation() = target - axes.col(2) * distance;
+  return centre;
+}
+
+}  // namespace
+
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Tilt* tilt) {
-  // The rig's centre, with the camera axes, looks along z: it sits `distance` back from the
-  // target along that axis.
-  Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
-  centre.linear() = geometry.overview_camera.linear();
-  centre.translation() = target - centre.linear().col(2) * distance;
+  const auto centre = rig_centre_view(geometry.overview_camera.linear(), target, distance);
   return turned(centre, distance, tilt) * Eigen::Translation3d(-geometry.rig_centre_in_camera);
+}
+
+Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
+                              double distance, const Eigen::Vector3d& face_normal,
+                              double max_tilt) {
+  const Eigen::Matrix3d down = geometry.overview_camera.linear();
+  const Eigen::Vector3d axis = down.col(2);
+  const Eigen::Vector3d towards = -face_normal.normalized();
+  const Eigen::Vector3d turn = axis.cross(towards);
+  // Straight along the axis (or a normal pointing away from the camera): the straight view.
+  if (turn.norm() < 1e-9 || axis.dot(towards) <= 0)
+    return fine_camera(geometry, target, distance, nullptr);
+  const double angle = std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt);
+  const Eigen::Matrix3d axes = Eigen::AngleAxisd(angle, turn.normalized()) * down;
+  return rig_centre_view(axes, target, distance) *
+         Eigen::Translation3d(-geometry.rig_centre_in_camera);
 }
 
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt) {
@@ -392,6 +418,7 @@ void Strategy::resume_motion(Output& out, Now now) {
 }
 
 void Strategy::begin_overview(Output& out, Now now, const Tilt* tilt) {
+  looking_ = tilt != nullptr;
   pick_.reset();
   candidates_.clear();
   next_candidate_ = 0;
@@ -497,7 +524,11 @@ Output Strategy::command_result(const msg::RobotCommandResult& result, Now now) 
   if (result.status == msg::Status::rejected) {
     pending_.reset();
     const auto why = "robot_refused: " + result.reason;
-    if (phase == Phase::to_overview) {
+    if (phase == Phase::to_overview && looking_) {
+      // A tilted look out of the robot's workspace: the next one, or the end.
+      event(out, "overview", "tilted look skipped: " + why, result.header.request_id);
+      if (!look_again(out, now)) end_unseen(out, now, unseen_);
+    } else if (phase == Phase::to_overview) {
       end_run(out, now, "error", "the robot refused the overview pose: " + result.reason);
     } else if (phase == Phase::to_fine) {
       view_failed(out, why, now);
@@ -587,20 +618,9 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
   failed_overviews_ = 0;
   if (c.items.empty()) {
     event(out, "candidates", "none", overview_id_);
+    unseen_ = standing_on_floor(c.surface, geometry_.bin);
     if (look_again(out, now)) return out;
-    const Standing left = standing_on_floor(c.surface, geometry_.bin);
-    if (!unpickable_.empty()) {
-      end_run(out, now, "none_pickable", "parts left, none pickable: " + unpickable_);
-    } else if (settings_.parts_left_points > 0 && left.points >= settings_.parts_left_points) {
-      // The detector names no part, yet something stands on the floor: a part on edge, one
-      // steeper than the patterns follow, or no part this cell knows. Not an empty bin.
-      end_run(out, now, "none_pickable",
-              "parts left, none detected: " + std::to_string(left.points) +
-                  " points of the overview's surface up to " + fixed(left.max_height * 1e3, 0) +
-                  " mm above the floor");
-    } else {
-      end_run(out, now, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
-    }
+    end_unseen(out, now, unseen_);
     return out;
   }
   candidates_ = c.items;
@@ -639,11 +659,27 @@ Standing standing_on_floor(const std::vector<msg::Vector3>& surface, const sim::
 }
 
 bool Strategy::look_again(Output& out, Now now) {
-  if (looks_ >= std::min(settings_.tilted_overviews, static_cast<int>(settings_.tilts.size()))) {
+  const auto& tilts = settings_.overview_tilts;
+  if (looks_ >= std::min(settings_.tilted_overviews, static_cast<int>(tilts.size()))) {
     return false;
   }
-  begin_overview(out, now, &settings_.tilts[static_cast<std::size_t>(looks_++)]);
+  begin_overview(out, now, &tilts[static_cast<std::size_t>(looks_++)]);
   return true;
+}
+
+void Strategy::end_unseen(Output& out, Now now, const Standing& left) {
+  if (!unpickable_.empty()) {
+    end_run(out, now, "none_pickable", "parts left, none pickable: " + unpickable_);
+  } else if (settings_.parts_left_points > 0 && left.points >= settings_.parts_left_points) {
+    // The detector names no part, yet something stands on the floor: a part on edge, one
+    // steeper than the patterns follow, or no part this cell knows. Not an empty bin.
+    end_run(out, now, "none_pickable",
+            "parts left, none detected: " + std::to_string(left.points) +
+                " points of the overview's surface up to " + fixed(left.max_height * 1e3, 0) +
+                " mm above the floor");
+  } else {
+    end_run(out, now, "bin_empty", "bin empty (" + std::to_string(picked_) + " picked)");
+  }
 }
 
 void Strategy::next_candidate(Output& out, Now now) {
@@ -685,13 +721,29 @@ void Strategy::next_candidate(Output& out, Now now) {
   fine_view(out, now);
 }
 
+bool Strategy::leans(const msg::Candidate& c) const {
+  const Eigen::Vector3d n(c.face_normal.x, c.face_normal.y, c.face_normal.z);
+  const Eigen::Vector3d up = -geometry_.overview_camera.linear().col(2);
+  return n.norm() > 0.5 && n.normalized().dot(up) < std::cos(settings_.face_view_min_lean);
+}
+
 void Strategy::fine_view(Output& out, Now now) {
   auto& p = *pick_;
   const auto attempt = p.entry.attempt;
-  const Tilt* tilt = attempt >= 2 ? &settings_.tilts[attempt - 2] : nullptr;
+  // Straight down; then, for a face the overview saw leaning, along its normal (its features
+  // then look as taught); then the tilts.
+  const bool along_face = attempt == 2 && leans(p.candidate);
+  const std::size_t first_tilt = leans(p.candidate) ? 3 : 2;
+  const Tilt* tilt = attempt >= first_tilt ? &settings_.tilts[attempt - first_tilt] : nullptr;
   const auto& pos = p.candidate.position;
-  const auto camera = fine_camera(geometry_, Eigen::Vector3d(pos.x, pos.y, pos.z),
-                                  fine_distance_of(geometry_, p.candidate.part), tilt);
+  const Eigen::Vector3d target(pos.x, pos.y, pos.z);
+  const double distance = fine_distance_of(geometry_, p.candidate.part);
+  const auto& n = p.candidate.face_normal;
+  const Eigen::Vector3d up = -geometry_.overview_camera.linear().col(2);
+  const auto camera = along_face
+                          ? face_camera(geometry_, target, distance, Eigen::Vector3d(n.x, n.y, n.z),
+                                        settings_.face_view_max_tilt)
+                          : fine_camera(geometry_, target, distance, tilt);
   msg::RobotCommand c;
   c.header.request_id = next_request_id();
   c.kind = msg::RobotCommandKind::move;
@@ -701,10 +753,13 @@ void Strategy::fine_view(Output& out, Now now) {
   c.waypoints.push_back(w);
   p.entry.record.attempts = attempt;
   journal(out, "fine_search", c.header.request_id);
-  const std::string view = tilt ? std::string("tilted ") +
-                                      fixed(tilt->angle * 180 / 3.14159265358979323846, 1) +
-                                      " deg about " + tilt->axis
-                                : "straight down";
+  const double view_tilt_deg = std::acos(std::clamp(-camera.linear().col(2).dot(up), -1.0, 1.0)) *
+                               180 / 3.14159265358979323846;
+  const std::string view =
+      along_face ? "along the face's normal, tilted " + fixed(view_tilt_deg, 1) + " deg"
+      : tilt     ? std::string("tilted ") + fixed(tilt->angle * 180 / 3.14159265358979323846, 1) +
+                   " deg about " + tilt->axis
+             : "straight down";
   set_status("pick " + std::to_string(p.entry.pick_id) + ": fine search, view " +
              std::to_string(attempt) + " (" + view + ")");
   event(out, attempt == 1 ? "fine_search" : "tilt",
@@ -717,7 +772,7 @@ void Strategy::fine_view(Output& out, Now now) {
 void Strategy::view_failed(Output& out, const std::string& why, Now now) {
   auto& p = *pick_;
   save_failure(out, why);
-  if (p.entry.attempt <= settings_.tilts.size()) {
+  if (p.entry.attempt < settings_.tilts.size() + (leans(p.candidate) ? 2 : 1)) {
     ++p.entry.attempt;
     fine_view(out, now);
     return;

@@ -108,6 +108,11 @@ double fine_distance_of(const Geometry& geometry, const std::string& part);
 // its own axis through the target (null: none).
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Tilt* tilt);
+// The fine-search left camera seeing `target` along its face's outward normal `face_normal`
+// (base frame, unit): fine_camera's straight view turned towards it about the target, by at
+// most `max_tilt` [rad] (the rest is left to the fine search's affine fit).
+Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
+                              double distance, const Eigen::Vector3d& face_normal, double max_tilt);
 // The overview camera turned by `tilt` about its own axis through the point overview_distance
 // ahead (null: the overview camera).
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt);
@@ -204,13 +209,19 @@ class Strategy {
   void start_run(Output& out, Now now);
   void robot_known(Output& out, Now now);
   void recover(Output& out, const PickEntry& open, Now now);
-  // The next tilted overview before the run ends (settings.tilted_overviews); false when none
-  // is left.
+  // The next tilted overview before the run ends (settings.tilted_overviews of
+  // settings.overview_tilts); false when none is left.
   bool look_again(Output& out, Now now);
+  // The run's end when the overviews see no candidate: none pickable, parts left that the
+  // detector does not see (`left`: the last overview's surface on the floor), or bin empty.
+  void end_unseen(Output& out, Now now, const Standing& left);
   // `tilt`: a tilted overview, another look before the run ends (null: the overview pose).
   void begin_overview(Output& out, Now now, const Tilt* tilt = nullptr);
   void overview_failed(Output& out, const std::string& why, Now now);
   void next_candidate(Output& out, Now now);
+  // Whether the candidate's face leans more than settings.face_view_min_lean: it gets one
+  // more view, along its normal, before the tilts.
+  bool leans(const msg::Candidate& c) const;
   void fine_view(Output& out, Now now);
   void view_failed(Output& out, const std::string& why, Now now);
   void planned(Output& out, const msg::GraspPlan& plan, Now now);
@@ -261,7 +272,9 @@ class Strategy {
   bool picked_since_overview_ = false;
   int failed_overviews_ = 0;
   int fruitless_overviews_ = 0;
-  int looks_ = 0;  // tilted overviews since the last placed part
+  int looks_ = 0;         // tilted overviews since the last placed part
+  bool looking_ = false;  // the overview under way is one of them
+  Standing unseen_;       // the surface standing on the floor at the last empty overview
   // The failures of the last overview whose candidates all failed (since the last placed
   // part): what "none pickable" reports when a tilted look then sees nothing.
   std::string unpickable_;

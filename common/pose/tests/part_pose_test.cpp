@@ -517,3 +517,52 @@ TEST_F(PartPoseTest, RegistrationWithoutThePartFails) {
 
 }  // namespace
 }  // namespace binpick::pose
+
+namespace binpick::pose {
+namespace {
+TEST_F(PartPoseTest, ScratchTippedResidual) {
+  const Eigen::Isometry3d overview_left = cell::overview_camera_pose(cell_->cell());
+  const Eigen::Isometry3d overview_flange =
+      overview_left * cell_->calibrated().left_in_flange.inverse();
+  const double height = sim::top_height(cell_->hub().mesh);
+  const Eigen::Isometry3d upside_down =
+      on_floor(*cell_, 0.02, -0.01, 17) * Eigen::Translation3d(0, 0, height) *
+      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
+  const auto under = cell_->render(overview_flange, {{&cell_->hub(), upside_down}}, 24);
+  RegistrationOptions bottom;
+  bottom.face = sim::Face::bottom;
+  const auto flat = register_overview_model(under.left, cell_->calibrated(), overview_flange,
+                                            cell_->hub(), upside_down, "overview_1.yml", bottom);
+  ASSERT_TRUE(flat.ok);
+  const Eigen::Isometry3d leaning =
+      on_floor(*cell_, 0.0, 0.0, 50) * Eigen::Translation3d(0, 0, 0.06) *
+      Eigen::AngleAxisd(130 * std::numbers::pi / 180, Eigen::Vector3d::UnitX());
+  const Eigen::Vector3d n = leaning.linear() * -Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d centre = cell_->cell().bin.pose.translation();
+  for (double look : {0.0, 10.0, 20.0, 30.0, 40.0}) {
+    // camera turned about the bin centre toward the normal by `look` deg.
+    const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ().cross(n).normalized();
+    const Eigen::Isometry3d turn = Eigen::Translation3d(centre) *
+                                   Eigen::AngleAxisd(look * std::numbers::pi / 180, axis) *
+                                   Eigen::Translation3d(-centre);
+    const Eigen::Isometry3d flange = turn * overview_flange;
+    const auto scene = cell_->render(flange, {{&cell_->hub(), leaning}}, 25);
+    vision::SearchOptions askew;
+    askew.scale_min = 0.97;
+    askew.scale_max = 1.25;
+    askew.min_score = 0.2;
+    askew.num_matches = 2;
+    askew.polarity = vision::Polarity::ignore;
+    askew.max_tilt_deg = 35;
+    const auto found = vision::find_shape_models(scene.left, {flat.model}, askew);
+    const Eigen::Vector2d px = geometry::project(
+        cell_->calibrated().left,
+        (flange * cell_->calibrated().left_in_flange).inverse() * leaning.translation());
+    std::cerr << "look " << look << " expect " << px.transpose();
+    for (auto& m : found)
+      std::cerr << " | " << m.x_px << "," << m.y_px << " s " << m.score << " tilt " << m.tilt_deg;
+    std::cerr << "\n";
+  }
+}
+}  // namespace
+}  // namespace binpick::pose

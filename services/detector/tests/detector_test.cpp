@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -153,6 +154,63 @@ TEST(CandidateDetector, FindsHubsOnTheFloorAndHighUpWithTheirPositions) {
       << "the hub 180 mm up is far from the floor";
 }
 
+TEST(CandidateDetector, AHubLyingAskewHasItsFaceNormalUpToItsMirror) {
+  auto& cell = reference_cell();
+  auto search = default_search();
+  search.polarity = vision::Polarity::ignore;
+  search.max_tilt_deg = 35;
+  CandidateDetector detector({cell.hub_model()}, cell.calibrated_camera(), cell.config.bin, search);
+  // Flat, and leaning 15° to 30° about axes all round, raised so that no rim dips below the
+  // floor.
+  const double deg = std::numbers::pi / 180;
+  const std::vector<std::array<double, 5>> placed = {
+      // x, y, turn, lean, lean axis [deg]
+      {-0.15, -0.09, 20, 0, 0},    {0.0, -0.09, 80, 15, 0},   {0.15, -0.09, 140, 22, 60},
+      {-0.15, 0.09, 200, 28, 120}, {0.0, 0.09, 260, 30, 200}, {0.15, 0.09, 320, 25, 290}};
+  std::vector<sim::PilePart> parts;
+  for (std::size_t i = 0; i < placed.size(); ++i) {
+    const auto& [x, y, turn, lean, axis] = placed[i];
+    sim::PilePart p;
+    p.id = static_cast<int>(i);
+    const Eigen::Vector3d about(std::cos(axis * deg), std::sin(axis * deg), 0);
+    p.pose = cell.config.bin.pose * Eigen::Translation3d(x, y, 0.07 * std::sin(lean * deg)) *
+             Eigen::AngleAxisd(lean * deg, about) *
+             Eigen::AngleAxisd(turn * deg, Eigen::Vector3d::UnitZ());
+    parts.push_back(p);
+  }
+  scenes::ImageConditions conditions;
+  conditions.noise_seed = 3;
+  const auto scene = cell.generator.render_parts(0, parts, conditions);
+  const auto detection = detector.detect(scene.view.grey, cell.flange);
+  const Eigen::Isometry3d camera_pose = cell.flange * cell.rig.left_in_flange;
+  const Eigen::Vector3d axis = camera_pose.linear().col(2);
+  int checked = 0;
+  for (const auto& t : scene.parts) {
+    const msg::Candidate* c = nullptr;
+    for (const auto& k : detection.candidates) {
+      if (std::hypot(k.image_px.x - t.centre_px.x(), k.image_px.y - t.centre_px.y()) < 4) c = &k;
+    }
+    if (c == nullptr) continue;
+    ++checked;
+    const Eigen::Vector3d truth = t.pose.linear().col(2);
+    const Eigen::Vector3d n(c->face_normal.x, c->face_normal.y, c->face_normal.z);
+    const Eigen::Vector3d across = n - n.dot(axis) * axis;
+    const Eigen::Vector3d mirrored = n - 2 * across;
+    const double error_deg = std::min(std::acos(std::min(1.0, n.dot(truth))),
+                                      std::acos(std::min(1.0, mirrored.dot(truth)))) /
+                             deg;
+    std::cout << "hub " << t.pile_id << " leaning "
+              << placed[static_cast<std::size_t>(t.pile_id)][3] << " deg: face normal " << error_deg
+              << " deg off (up to its mirror)\n";
+    EXPECT_NEAR(n.norm(), 1, 1e-9);
+    // Within a third of the fine search's 30° of affine fit: a view along it finds the part.
+    EXPECT_LT(error_deg, 10) << "hub " << t.pile_id;
+  }
+  // The 3D hub leaning over ~20° is foreshortened unevenly (its boss stands 36 mm above the
+  // flange): found are the flat one and those leaning less.
+  EXPECT_GE(checked, 3);
+}
+
 TEST(CandidateDetector, CandidatesInSeededPilesLieOnParts) {
   auto& cell = reference_cell();
   CandidateDetector detector({cell.hub_model()}, cell.calibrated_camera(), cell.config.bin);
@@ -286,6 +344,81 @@ TEST(RoughPosition, BackProjectsThroughTheLensAndStaysInTheBin) {
     EXPECT_NEAR(in_bin.z(), depth > in_camera.z() ? 0 : bin.wall_height, 1e-9);
     EXPECT_LT((geometry::project(camera, pose.inverse() * p) - px).norm(), 1e-6);
   }
+}
+
+TEST(FaceNormal, TheModelsFaceTurnedAndLeanedByTheMatchAndTheSurfacePicksItsSide) {
+  const double deg = std::numbers::pi / 180;
+  // Looking straight down, image x along base x (camera y along base -y).
+  Eigen::Isometry3d camera_pose = Eigen::Isometry3d::Identity();
+  camera_pose.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  camera_pose.translation() = Eigen::Vector3d(0.6, 0, 1.4);
+  const cv::Matx22d rigid = cv::Matx22d::eye() * 1.1;
+  // A flat model's match without a lean: straight up.
+  EXPECT_LT(
+      (seen_face_normal(std::nullopt, 0.7, rigid, camera_pose) - Eigen::Vector3d::UnitZ()).norm(),
+      1e-9);
+  // A model of a face tipped 50° towards the image's +y; the part's z points at the camera
+  // or away (upside down): the face towards the camera either way.
+  Eigen::Isometry3d tipped = Eigen::Isometry3d::Identity();
+  tipped.linear() =
+      Eigen::AngleAxisd(50 * deg, Eigen::Vector3d::UnitX()) *
+      Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  tipped.translation() = Eigen::Vector3d(0, 0, 1.3);
+  const Eigen::Vector3d n = seen_face_normal(tipped, 0, rigid, camera_pose);
+  EXPECT_NEAR(n.z(), std::cos(50 * deg), 1e-9);
+  EXPECT_NEAR(n.y(), -std::sin(50 * deg), 1e-9) << "image +y is base -y";
+  Eigen::Isometry3d upside_down = tipped;
+  upside_down.linear() =
+      tipped.linear() * Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitY());
+  EXPECT_LT((seen_face_normal(upside_down, 0, rigid, camera_pose) - n).norm(), 1e-9);
+  // Matched turned by 90° in the image (from +x towards +y): leaning towards image -x.
+  const Eigen::Vector3d turned = seen_face_normal(tipped, 90 * deg, rigid, camera_pose);
+  EXPECT_NEAR(turned.x(), -std::sin(50 * deg), 1e-9) << turned.transpose();
+  EXPECT_NEAR(turned.z(), std::cos(50 * deg), 1e-9);
+  // A flat model matched foreshortened to cos(40°) across the image's x, turned 30°: leaning
+  // 40° about the direction kept, image (cos 30°, sin 30°).
+  const double a = 30 * deg;
+  const cv::Matx22d squeezed = cv::Matx22d(std::cos(a), -std::sin(a), std::sin(a), std::cos(a)) *
+                               cv::Matx22d(1.05, 0, 0, 1.05 * std::cos(40 * deg));
+  const Eigen::Vector3d leaned = seen_face_normal(std::nullopt, a, squeezed, camera_pose);
+  EXPECT_NEAR(leaned.z(), std::cos(40 * deg), 1e-9);
+  const Eigen::Vector3d kept_in_base =
+      camera_pose.linear() * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+  EXPECT_NEAR(leaned.dot(kept_in_base), 0, 1e-9) << "leaning across the kept direction";
+
+  // Two candidates whose model says "leaning to -y"; the surface around the first rises to
+  // -y (its face leans to +y), around the second to +y; a third has too few points near it.
+  std::vector<msg::Candidate> candidates(3);
+  const double positions[3][2] = {{0.5, 0}, {0.7, 0.1}, {0.6, -0.15}};
+  for (std::size_t i = 0; i < 3; ++i) {
+    candidates[i].position = {positions[i][0], positions[i][1], 0.05};
+    candidates[i].face_normal = {n.x(), n.y(), n.z()};
+  }
+  std::vector<Eigen::Vector3d> surface;
+  for (double dx = -0.04; dx <= 0.04; dx += 0.01) {
+    for (double dy = -0.04; dy <= 0.04; dy += 0.01) {
+      const double rise = std::tan(50 * deg) * dy;
+      surface.emplace_back(0.5 + dx, dy, 0.05 - rise);
+      surface.emplace_back(0.7 + dx, 0.1 + dy, 0.05 + rise);
+    }
+  }
+  surface.emplace_back(0.6, -0.15, 0.05);
+  resolve_face_normals(candidates, surface, camera_pose);
+  const auto normal_of = [](const msg::Candidate& c) {
+    return Eigen::Vector3d(c.face_normal.x, c.face_normal.y, c.face_normal.z);
+  };
+  EXPECT_LT((normal_of(candidates[0]) - Eigen::Vector3d(n.x(), -n.y(), n.z())).norm(), 1e-9)
+      << "mirrored to the surface's side";
+  EXPECT_LT((normal_of(candidates[1]) - n).norm(), 1e-9) << "the model's side";
+  EXPECT_LT((normal_of(candidates[2]) - n).norm(), 1e-9) << "too few points: the model's";
+  // A flat face, or none known, is left as it is.
+  std::vector<msg::Candidate> flat(2);
+  flat[0].position = {0.5, 0, 0.05};
+  flat[0].face_normal = {0, 0, 1};
+  flat[1].position = {0.5, 0, 0.05};
+  resolve_face_normals(flat, surface, camera_pose);
+  EXPECT_EQ(flat[0].face_normal, (msg::Vector3{0, 0, 1}));
+  EXPECT_EQ(flat[1].face_normal, msg::Vector3{});
 }
 
 TEST(LoadOverviewModels, ReadsEveryRegisteredPartOrSaysWhichFileIsWrong) {

@@ -19,10 +19,11 @@ namespace binpick::sequencer::testing {
 struct FakePart {
   std::uint32_t id = 0;
   double score = 0.9;
-  double height = 0.05;    // m above the base (the overview looks down -z): its candidate's z
-  int pose_from_view = 1;  // the first view (1: straight down) whose pose succeeds; 0: none
-  std::string refusal;     // the planner's reason when it refuses the part ("" plans)
-  bool slips = false;      // the gripper closes on nothing
+  double height = 0.05;      // m above the base (the overview looks down -z): its candidate's z
+  int pose_from_view = 1;    // the first view (1: straight down) whose pose succeeds; 0: none
+  msg::Vector3 face_normal;  // its candidate's (zero: not known)
+  std::string refusal;       // the planner's reason when it refuses the part ("" plans)
+  bool slips = false;        // the gripper closes on nothing
   std::vector<int> hidden_in_overviews;  // overviews (1: the first) that do not see it
   // Never a candidate; an overview with the right image shows it in its surface (50 points
   // at its height).
@@ -48,6 +49,7 @@ class FakeCell {
 
   // Peers that answer nothing.
   bool gateway_dead = false;
+  double max_flange_x = 1e9;  // the gateway refuses a move beyond (its workspace)
   bool detector_dead = false;
   bool pose_estimator_dead = false;
   // The controller reports a collision on the first command of this phase ("approach", ...).
@@ -67,7 +69,13 @@ class FakeCell {
       r.results.push_back(result);
       return r;
     }
-    if (!collide_on.empty() && phase_of(c) == collide_on) {
+    const bool out_of_reach = std::any_of(
+        c.waypoints.begin(), c.waypoints.end(),
+        [&](const msg::Waypoint& w) { return w.flange_pose.position.x > max_flange_x; });
+    if (out_of_reach) {
+      result.status = msg::Status::rejected;
+      result.reason = "flange position outside the workspace";
+    } else if (!collide_on.empty() && phase_of(c) == collide_on) {
       state_.fault = true;
       state_.fault_reason = "COLLISION: jaw touches the bin wall";
       result.status = msg::Status::failed;
@@ -122,6 +130,7 @@ class FakeCell {
         k.part = "wheel_hub";
         k.score = it->score;
         k.position = {0.1 * it->id, 0.05, it->height};
+        k.face_normal = it->face_normal;
         out.items.push_back(k);
       }
       r.candidates.push_back(out);

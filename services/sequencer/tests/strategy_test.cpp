@@ -10,6 +10,7 @@
 
 #include "binpick/config/config.hpp"
 #include "binpick/geometry/pose.hpp"
+#include "binpick/testing/source_tree.hpp"
 #include "binpick/testing/temp_dir.hpp"
 #include "fake_cell.hpp"
 #include "journal.hpp"
@@ -162,6 +163,34 @@ TEST(Geometry, TiltedViewsLookAtTheSamePointFromTheSameDistance) {
   EXPECT_LT((straight.translation() - (target + Eigen::Vector3d(-0.05, 0, 0.5))).norm(), 1e-9);
 }
 
+TEST(Geometry, ATippedFaceIsSeenAlongItsNormalUpToTheMostTilt) {
+  auto g = test_geometry();
+  g.rig_centre_in_camera = Eigen::Vector3d(0.05, 0, 0);
+  const Eigen::Vector3d target(0.1, -0.05, 0.06);
+  const double deg = 3.14159265358979323846 / 180;
+  const auto look = [&](const Eigen::Isometry3d& camera) { return camera.linear().col(2); };
+  const auto seen = [&](const Eigen::Isometry3d& camera) {
+    return camera * (g.rig_centre_in_camera + Eigen::Vector3d(0, 0, 0.5));
+  };
+  // Leaning 30° towards +x: the view looks back along the normal, from +x of the target.
+  const Eigen::Vector3d normal(std::sin(30 * deg), 0, std::cos(30 * deg));
+  const auto along = face_camera(g, target, 0.5, normal, 40 * deg);
+  EXPECT_LT((look(along) + normal).norm(), 1e-9);
+  EXPECT_LT((seen(along) - target).norm(), 1e-9);
+  EXPECT_GT(along.translation().x(), target.x() + 0.2);
+  // Leaning 60°: turned by the most tilt only, towards the normal.
+  const Eigen::Vector3d steep(0, -std::sin(60 * deg), std::cos(60 * deg));
+  const auto capped = face_camera(g, target, 0.5, steep, 40 * deg);
+  EXPECT_NEAR(std::acos(-look(capped).z()), 40 * deg, 1e-9);
+  EXPECT_NEAR(look(capped).y(), std::sin(40 * deg), 1e-9) << "turned towards the normal's side";
+  EXPECT_LT((seen(capped) - target).norm(), 1e-9);
+  // Straight up, or pointing away from the camera: the straight view.
+  const auto straight = fine_camera(g, target, 0.5, nullptr);
+  for (const Eigen::Vector3d& n : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.3, 0, -0.9)}) {
+    EXPECT_LT((face_camera(g, target, 0.5, n, 40 * deg).matrix() - straight.matrix()).norm(), 1e-9);
+  }
+}
+
 TEST(Geometry, APartRegisteredWithItsOwnFineDistanceIsSeenFromThere) {
   auto g = test_geometry();
   g.part_fine_distance["connecting_rod"] = 0.77;
@@ -309,14 +338,16 @@ TEST(Strategy, AnEmptyOverviewIsConfirmedFromTiltedViewsBeforeTheBinIsEmpty) {
   h.run(cell);
   EXPECT_EQ(h.strategy.end_reason(), "bin empty (2 picked)");
   EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{1, 2}));
+  const auto overviews = [](const FakeCell& c) {
+    return std::count_if(c.captures.begin(), c.captures.end(),
+                         [](const auto& k) { return k.purpose == msg::CapturePurpose::overview; });
+  };
   // Overviews: 1 and 2 seen; none seen (2 hidden); 2 seen tilted, picked; none; none tilted
   // twice.
-  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
-                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
-            6);
-  // The tilted view looks at the bin floor's centre, 15 degrees about the camera's x.
+  EXPECT_EQ(overviews(cell), 6);
+  // The tilted view looks at the bin floor's centre, 30 degrees about the camera's x.
   const auto g = test_geometry();
-  const Tilt tilt{'x', 15 * std::numbers::pi / 180};
+  const Tilt tilt{'x', 30 * std::numbers::pi / 180};
   const Eigen::Isometry3d tilted = overview_view(g, &tilt);
   const Eigen::Vector3d centre = g.overview_camera * Eigen::Vector3d(0, 0, g.overview_distance);
   EXPECT_LT((tilted * Eigen::Vector3d(0, 0, g.overview_distance) - centre).norm(), 1e-12);
@@ -328,6 +359,20 @@ TEST(Strategy, AnEmptyOverviewIsConfirmedFromTiltedViewsBeforeTheBinIsEmpty) {
     return c.waypoints.size() == 1 &&
            geometry::from_msg(c.waypoints[0].flange_pose).isApprox(flange, 1e-9);
   })) << "the robot took the camera to the tilted overview";
+  // A look the robot refuses (out of its workspace) is skipped: the next one is taken.
+  FakeCell walled({{.id = 1, .score = 0.9}});
+  walled.max_flange_x = 0.3;
+  Settings four;
+  four.tilted_overviews = 4;
+  Harness hw(four);
+  hw.start(walled);
+  hw.run(walled);
+  EXPECT_EQ(hw.strategy.end_reason(), "bin empty (1 picked)");
+  EXPECT_EQ(overviews(walled), 5) << "the pick's, then three of the four looks";
+  EXPECT_EQ(
+      std::count_if(hw.events.begin(), hw.events.end(),
+                    [](const Event& e) { return e.detail.rfind("tilted look skipped", 0) == 0; }),
+      1);
   // With tilted_overviews 0 the first empty overview ends the run.
   Settings at_once;
   at_once.tilted_overviews = 0;
@@ -370,6 +415,49 @@ TEST(Strategy, PoseFailureTiltsTheCameraThenTakesTheNextCandidate) {
   EXPECT_EQ(h.strategy.mode(), Mode::finished);
   EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: pose_failed 1");
   EXPECT_TRUE(h.saw("none_pickable"));
+}
+
+TEST(Strategy, ALeaningCandidateIsSeenAlongItsFaceNormalWhenTheStraightViewFails) {
+  // 1 leans 50° and gives a pose from its second view (turned 40°, the most); 2 lies flat
+  // (its normal known); 3 leans and never gives a pose: one view more than a flat part.
+  FakeCell cell({{.id = 1,
+                  .score = 0.9,
+                  .height = 0.1,
+                  .pose_from_view = 2,
+                  .face_normal = {0.766, 0, 0.643}},
+                 {.id = 2, .score = 0.8, .face_normal = {0, 0, 1}},
+                 {.id = 3,
+                  .score = 0.7,
+                  .height = 0.01,
+                  .pose_from_view = 0,
+                  .face_normal = {0, 0.5, 0.866}}});
+  Settings s;
+  s.rescan = Rescan::when_spent;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{1, 2}));
+  std::vector<double> view_tilts_deg;
+  for (const auto& c : h.sent_commands) {
+    if (c.waypoints.size() != 1 || c.waypoints[0].kind != msg::WaypointKind::via) continue;
+    const auto flange = geometry::from_msg(c.waypoints[0].flange_pose);
+    const Eigen::Vector3d look = (flange * test_geometry().camera_in_flange).linear().col(2);
+    view_tilts_deg.push_back(std::acos(-look.z()) * 180 / 3.14159265358979323846);
+  }
+  // The overview, 1 straight down, then along its normal; 2 straight down.
+  ASSERT_GE(view_tilts_deg.size(), 5u);
+  EXPECT_NEAR(view_tilts_deg[1], 0, 1e-6);
+  EXPECT_NEAR(view_tilts_deg[2], 40, 1e-6);
+  EXPECT_NEAR(view_tilts_deg[4], 0, 1e-6);
+  const auto tilt = std::find_if(h.events.begin(), h.events.end(),
+                                 [](const Event& e) { return e.event == "tilt"; });
+  ASSERT_NE(tilt, h.events.end());
+  EXPECT_NE(tilt->detail.find("view 2 along the face's normal, tilted 40.0 deg"), std::string::npos)
+      << tilt->detail;
+  ASSERT_GE(h.records.size(), 3u);
+  EXPECT_EQ(h.records[0].attempts, 2u);
+  EXPECT_EQ(h.records[2].status, msg::Status::failed);
+  EXPECT_EQ(h.records[2].attempts, 10u) << "straight down, along the normal, the eight tilts";
 }
 
 TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
@@ -790,6 +878,8 @@ TEST(Settings, EveryKeyIsReadAndAMistakeIsAConfigError) {
 deadlines_s: {move: 20, overview: 5, pose: 4, grasp: 3, state: 1}
 tries: 4
 tilts: [{axis: y, deg: 10}, {axis: x, deg: -20}]
+overview_tilts: [{axis: y, deg: 25}]
+face_view: {min_lean_deg: 15, max_tilt_deg: 30}
 max_candidates: 3
 rescan: when_spent
 max_picks: 7
@@ -808,6 +898,10 @@ autostart: false
   ASSERT_EQ(s.tilts.size(), 2u);
   EXPECT_EQ(s.tilts[0].axis, 'y');
   EXPECT_NEAR(s.tilts[1].angle, -20 * 3.14159265358979 / 180, 1e-12);
+  ASSERT_EQ(s.overview_tilts.size(), 1u);
+  EXPECT_NEAR(s.overview_tilts[0].angle, 25 * 3.14159265358979 / 180, 1e-12);
+  EXPECT_NEAR(s.face_view_min_lean, 15 * 3.14159265358979 / 180, 1e-12);
+  EXPECT_NEAR(s.face_view_max_tilt, 30 * 3.14159265358979 / 180, 1e-12);
   EXPECT_EQ(s.rescan, Rescan::when_spent);
   EXPECT_EQ(s.max_picks, 7);
   EXPECT_EQ(s.tilted_overviews, 1);
@@ -817,9 +911,14 @@ autostart: false
   EXPECT_EQ(s.pick_speed, 0.1);
   EXPECT_FALSE(s.autostart);
   EXPECT_EQ(load_settings("").tries, Settings{}.tries);
+  // The reference cell's: all four tilted looks.
+  const auto shipped = load_settings(testkit::source_path("config/sequencer.yaml"));
+  EXPECT_EQ(shipped.tilted_overviews, 4);
+  EXPECT_EQ(shipped.overview_tilts, Settings{}.overview_tilts);
   for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
                           "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
-                          "tilts: [{axis: x, deg: 5}]\ntilted_overviews: 2\n"}) {
+                          "overview_tilts: [{axis: x, deg: 5}]\ntilted_overviews: 2\n",
+                          "face_view: {max_tilt_deg: 70}\n"}) {
     EXPECT_THROW(load_settings(dir.write("bad.yaml", bad)), config::ConfigError) << bad;
   }
 }

@@ -17,7 +17,7 @@
   F(header)                           \
   F(purpose) F(hint) F(flange_pose) F(capture_stamp_ns) F(left) F(right) F(status) F(reason)
 #define BINPICK_FIELDS_Candidate(F) \
-  F(id) F(part) F(model_id) F(image_px) F(angle) F(scale) F(score) F(position)
+  F(id) F(part) F(model_id) F(image_px) F(angle) F(scale) F(score) F(position) F(face_normal)
 #define BINPICK_FIELDS_Candidates(F) F(header) F(status) F(reason) F(items) F(surface)
 #define BINPICK_FIELDS_FeatureObservation(F) \
   F(feature_id) F(left_px) F(right_px) F(position) F(fit_residual_px) F(reprojection_residual_px)

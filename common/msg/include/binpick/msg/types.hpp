@@ -99,6 +99,7 @@ struct Candidate {
   double scale = 1;
   double score = 0;
   Vector3 position;
+  Vector3 face_normal;  // unit, base frame; zero: not known
   bool operator==(const Candidate&) const = default;
 };
 
