@@ -35,7 +35,9 @@ const char* const settings_usage =
   max_failed_overviews: 3     overviews in a row without Candidates before the run ends
   max_fruitless_overviews: 3  overviews in a row without a pick before "none pickable"
   overview_tilts:         the tilted looks, in order (about the bin floor's centre; a look
-    - {axis: x, deg: 30}  the robot refuses is skipped)
+    - {axis: x, deg: 15}  the robot refuses is skipped)
+    - {axis: x, deg: -15}
+    - {axis: x, deg: 30}
     - {axis: x, deg: -30}
     - {axis: y, deg: 30}
     - {axis: y, deg: -30}

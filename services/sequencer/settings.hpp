@@ -61,13 +61,13 @@ struct Settings {
   // An overview without candidates is looked at again from up to this many of
   // `overview_tilts` (the overview camera turned about its axis through the bin floor's
   // centre) before the run ends "bin empty": parts the straight view misses (a glint, a
-  // steep face) are not left behind. 30°: a hub tipped over on its rim (~50° askew) is then
-  // ~20° askew from a look its way, within the detector's affine fit. A look the robot refuses
-  // (out of its workspace) is skipped. Counted from the last placed part.
-  std::vector<Tilt> overview_tilts = {{'x', 0.5235987755982988},
-                                      {'x', -0.5235987755982988},
-                                      {'y', 0.5235987755982988},
-                                      {'y', -0.5235987755982988}};
+  // steep face) are not left behind. 15° first (the bin's walls hide little); then 30°: a hub
+  // tipped over on its rim (~50° askew) is ~20° askew from a look its way, within the
+  // detector's affine fit. A look the robot refuses (out of its workspace) is skipped.
+  // Counted from the last placed part.
+  std::vector<Tilt> overview_tilts = {{'x', 0.2617993877991494}, {'x', -0.2617993877991494},
+                                      {'x', 0.5235987755982988}, {'x', -0.5235987755982988},
+                                      {'y', 0.5235987755982988}, {'y', -0.5235987755982988}};
   int tilted_overviews = 2;
   // Also when an overview's candidates all failed with the pile untouched, before "none
   // pickable": it reaches deeper into the pile, beside parts the detector did not see, which

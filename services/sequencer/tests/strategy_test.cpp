@@ -345,9 +345,9 @@ TEST(Strategy, AnEmptyOverviewIsConfirmedFromTiltedViewsBeforeTheBinIsEmpty) {
   // Overviews: 1 and 2 seen; none seen (2 hidden); 2 seen tilted, picked; none; none tilted
   // twice.
   EXPECT_EQ(overviews(cell), 6);
-  // The tilted view looks at the bin floor's centre, 30 degrees about the camera's x.
+  // The tilted view looks at the bin floor's centre, 15 degrees about the camera's x.
   const auto g = test_geometry();
-  const Tilt tilt{'x', 30 * std::numbers::pi / 180};
+  const Tilt tilt{'x', 15 * std::numbers::pi / 180};
   const Eigen::Isometry3d tilted = overview_view(g, &tilt);
   const Eigen::Vector3d centre = g.overview_camera * Eigen::Vector3d(0, 0, g.overview_distance);
   EXPECT_LT((tilted * Eigen::Vector3d(0, 0, g.overview_distance) - centre).norm(), 1e-12);
@@ -362,13 +362,13 @@ TEST(Strategy, AnEmptyOverviewIsConfirmedFromTiltedViewsBeforeTheBinIsEmpty) {
   // A look the robot refuses (out of its workspace) is skipped: the next one is taken.
   FakeCell walled({{.id = 1, .score = 0.9}});
   walled.max_flange_x = 0.3;
-  Settings four;
-  four.tilted_overviews = 4;
-  Harness hw(four);
+  Settings six;
+  six.tilted_overviews = 6;
+  Harness hw(six);
   hw.start(walled);
   hw.run(walled);
   EXPECT_EQ(hw.strategy.end_reason(), "bin empty (1 picked)");
-  EXPECT_EQ(overviews(walled), 5) << "the pick's, then three of the four looks";
+  EXPECT_EQ(overviews(walled), 7) << "the pick's, the empty one, then five of the six looks";
   EXPECT_EQ(
       std::count_if(hw.events.begin(), hw.events.end(),
                     [](const Event& e) { return e.detail.rfind("tilted look skipped", 0) == 0; }),
@@ -911,9 +911,9 @@ autostart: false
   EXPECT_EQ(s.pick_speed, 0.1);
   EXPECT_FALSE(s.autostart);
   EXPECT_EQ(load_settings("").tries, Settings{}.tries);
-  // The reference cell's: all four tilted looks.
+  // The reference cell's: all six tilted looks.
   const auto shipped = load_settings(testkit::source_path("config/sequencer.yaml"));
-  EXPECT_EQ(shipped.tilted_overviews, 4);
+  EXPECT_EQ(shipped.tilted_overviews, 6);
   EXPECT_EQ(shipped.overview_tilts, Settings{}.overview_tilts);
   for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
                           "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
