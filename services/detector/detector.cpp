@@ -118,7 +118,7 @@ Eigen::Vector3d seen_face_normal(const std::optional<Eigen::Isometry3d>& part_in
   Eigen::Matrix2d a;
   a << transform(0, 0), transform(0, 1), transform(1, 0), transform(1, 1);
   const Eigen::JacobiSVD<Eigen::Matrix2d> svd(a, Eigen::ComputeFullU);
-  const auto s = svd.singularValues();
+  const auto& s = svd.singularValues();
   if (s(0) > 0) {
     // A plane leaning by t looks cos(t) as long across the direction it keeps.
     const double lean = std::acos(std::clamp(s(1) / s(0), 0.0, 1.0));
