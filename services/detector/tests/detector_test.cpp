@@ -188,7 +188,9 @@ TEST(CandidateDetector, AHubLyingAskewHasItsFaceNormalUpToItsMirror) {
   for (const auto& t : scene.parts) {
     const msg::Candidate* c = nullptr;
     for (const auto& k : detection.candidates) {
-      if (std::hypot(k.image_px.x - t.centre_px.x(), k.image_px.y - t.centre_px.y()) < 4) c = &k;
+      // A leaning face's match lies a few pixels off its centre's image (its hub hides part
+      // of the face): within 8 px, a third of its hole circle's radius.
+      if (std::hypot(k.image_px.x - t.centre_px.x(), k.image_px.y - t.centre_px.y()) < 8) c = &k;
     }
     if (c == nullptr) continue;
     ++checked;
@@ -206,9 +208,7 @@ TEST(CandidateDetector, AHubLyingAskewHasItsFaceNormalUpToItsMirror) {
     // Within a third of the fine search's 30° of affine fit: a view along it finds the part.
     EXPECT_LT(error_deg, 10) << "hub " << t.pile_id;
   }
-  // The 3D hub leaning over ~20° is foreshortened unevenly (its boss stands 36 mm above the
-  // flange): found are the flat one and those leaning less.
-  EXPECT_GE(checked, 3);
+  EXPECT_EQ(checked, static_cast<int>(placed.size())) << "every hub found";
 }
 
 TEST(CandidateDetector, CandidatesInSeededPilesLieOnParts) {
