@@ -116,8 +116,9 @@ Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& t
   const Eigen::Vector3d towards = -face_normal.normalized();
   const Eigen::Vector3d turn = axis.cross(towards);
   // Straight along the axis (or a normal pointing away from the camera): the straight view.
-  if (turn.norm() < 1e-9 || axis.dot(towards) <= 0)
+  if (turn.norm() < 1e-9 || axis.dot(towards) <= 0) {
     return fine_camera(geometry, target, distance, nullptr);
+  }
   const double angle = std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt);
   const Eigen::Matrix3d axes = Eigen::AngleAxisd(angle, turn.normalized()) * down;
   return rig_centre_view(axes, target, distance) *
@@ -721,10 +722,12 @@ void Strategy::next_candidate(Output& out, Now now) {
   fine_view(out, now);
 }
 
-bool Strategy::leans(const msg::Candidate& c) const {
+std::size_t Strategy::views_before_tilts(const msg::Candidate& c) const {
   const Eigen::Vector3d n(c.face_normal.x, c.face_normal.y, c.face_normal.z);
   const Eigen::Vector3d up = -geometry_.overview_camera.linear().col(2);
-  return n.norm() > 0.5 && n.normalized().dot(up) < std::cos(settings_.face_view_min_lean);
+  const bool leans =
+      n.norm() > 0.5 && n.normalized().dot(up) < std::cos(settings_.face_view_min_lean);
+  return leans ? 2 : 1;
 }
 
 void Strategy::fine_view(Output& out, Now now) {
@@ -732,8 +735,8 @@ void Strategy::fine_view(Output& out, Now now) {
   const auto attempt = p.entry.attempt;
   // Straight down; then, for a face the overview saw leaning, along its normal (its features
   // then look as taught); then the tilts.
-  const bool along_face = attempt == 2 && leans(p.candidate);
-  const std::size_t first_tilt = leans(p.candidate) ? 3 : 2;
+  const std::size_t first_tilt = views_before_tilts(p.candidate) + 1;
+  const bool along_face = attempt == 2 && first_tilt == 3;
   const Tilt* tilt = attempt >= first_tilt ? &settings_.tilts[attempt - first_tilt] : nullptr;
   const auto& pos = p.candidate.position;
   const Eigen::Vector3d target(pos.x, pos.y, pos.z);
@@ -772,7 +775,7 @@ void Strategy::fine_view(Output& out, Now now) {
 void Strategy::view_failed(Output& out, const std::string& why, Now now) {
   auto& p = *pick_;
   save_failure(out, why);
-  if (p.entry.attempt < settings_.tilts.size() + (leans(p.candidate) ? 2 : 1)) {
+  if (p.entry.attempt < settings_.tilts.size() + views_before_tilts(p.candidate)) {
     ++p.entry.attempt;
     fine_view(out, now);
     return;

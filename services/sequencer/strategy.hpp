@@ -219,9 +219,9 @@ class Strategy {
   void begin_overview(Output& out, Now now, const Tilt* tilt = nullptr);
   void overview_failed(Output& out, const std::string& why, Now now);
   void next_candidate(Output& out, Now now);
-  // Whether the candidate's face leans more than settings.face_view_min_lean: it gets one
-  // more view, along its normal, before the tilts.
-  bool leans(const msg::Candidate& c) const;
+  // The fine views of a candidate before the tilts: straight down, and along its face's
+  // normal when that leans more than settings.face_view_min_lean.
+  std::size_t views_before_tilts(const msg::Candidate& c) const;
   void fine_view(Output& out, Now now);
   void view_failed(Output& out, const std::string& why, Now now);
   void planned(Output& out, const msg::GraspPlan& plan, Now now);
