@@ -123,6 +123,14 @@ void write_plot(const std::string& path, const std::vector<json>& bins) {
   plot::save(path, image);
 }
 
+// Each bin's runs number their picks from 1: the failures a bin saved go beside its summary
+// before the next bin's would overwrite them.
+void keep_failures(const fs::path& failures, const fs::path& kept) {
+  if (!fs::is_directory(failures)) return;
+  fs::remove_all(kept);
+  fs::rename(failures, kept);
+}
+
 int run(const EvalBinsOptions& o) {
   // Every bin's own summary stays in the cell folder beside the failures it saved.
   const fs::path folder = cell_data_folder(o.run) / "eval";
@@ -139,6 +147,8 @@ int run(const EvalBinsOptions& o) {
               << std::flush;
     const int rc = run_cell_run(run);
     if (rc == 2) return 2;
+    keep_failures(cell_data_folder(o.run) / "failures",
+                  folder / ("failures-" + run.part + "-seed" + std::to_string(run.seed)));
     if (rc != 0) status = 1;
     std::ifstream in(run.json_path);
     json b = json::parse(in, nullptr, false);

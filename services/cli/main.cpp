@@ -211,7 +211,8 @@ options of eval bins (after binpick cell prepare):
   --json FILE       also write the totals as cell run's summary plus "pickable",
                     "picked_of_pickable", "compute_ms" (detect + pose + grasp per pick),
                     "bins" (one line each) and "picks" (every pick with its pose error); each
-                    bin's own summary is in DATA/eval/bins-PART-seedS.json
+                    bin's own summary is in DATA/eval/bins-PART-seedS.json, the frames
+                    and results of its failed attempts in DATA/eval/failures-PART-seedS/
   --plot FILE.png   also draw the parts picked over time, per bin
   exit status: 0 every bin finished without a collision, 1 else, 2 a setup error
 

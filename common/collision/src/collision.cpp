@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 #include <unordered_map>
@@ -74,8 +75,12 @@ std::string Contact::text(const std::string& proxy) const {
       return proxy + " touches the bin floor";
     case Kind::wall:
       return proxy + " touches bin wall " + std::to_string(index);
-    case Kind::surface:
-      return proxy + " touches the measured surface";
+    case Kind::surface: {
+      char at[80];
+      std::snprintf(at, sizeof at, " at (%.0f, %.0f, %.0f) mm", point.x() * 1e3, point.y() * 1e3,
+                    point.z() * 1e3);
+      return proxy + " touches the measured surface" + at;
+    }
     case Kind::part:
       break;
   }
@@ -250,10 +255,12 @@ std::optional<Contact> Obstacles::contact(const sim::Box& b, const Query& q) con
   }
   if (q.surface && overlap(box_bounds, entries_->surface_bounds)) {
     const Eigen::Isometry3d to_box = b.pose.inverse();
+    Contact touched{Contact::Kind::surface, 0};
     const bool inside = any_surface_point(entries_->surface, box_bounds, [&](const auto& p) {
+      touched.point = p;
       return ((to_box * p).cwiseAbs().array() <= half.array()).all();
     });
-    if (inside) return Contact{Contact::Kind::surface, 0};
+    if (inside) return touched;
   }
   return std::nullopt;
 }

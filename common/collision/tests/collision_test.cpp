@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 namespace binpick::collision {
@@ -129,7 +130,12 @@ TEST(Collision, MeasuredSurfacePointsAreObstaclesToo) {
   grown.margin = 0.011;
   auto c = obstacles.contact(b, grown);
   ASSERT_TRUE(c);
-  EXPECT_EQ(c->text("gripper"), "gripper touches the measured surface");
+  // The point it names is one of the patch's, inside the grown box.
+  EXPECT_NEAR(c->point.z(), 0.05, 1e-12);
+  EXPECT_LE((c->point - Eigen::Vector3d(0.6, 0, 0.05)).cwiseAbs().maxCoeff(), 0.021);
+  char at[64];
+  std::snprintf(at, sizeof at, " at (%.0f, %.0f, 50) mm", c->point.x() * 1e3, c->point.y() * 1e3);
+  EXPECT_EQ(c->text("gripper"), std::string("gripper touches the measured surface") + at);
   grown.surface = false;
   EXPECT_FALSE(obstacles.contact(b, grown));
   // Turned 45 degrees and lowered onto the patch: a corner point is inside.

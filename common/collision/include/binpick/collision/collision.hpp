@@ -53,8 +53,9 @@ struct Contact {
   enum class Kind { floor, wall, part, surface };
   Kind kind = Kind::floor;
   int index = 0;  // wall 1..4 in sim::bin_boxes order, or the part's id
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // the surface point touched [m, base frame]
   // "gripper touches the bin floor", "jaw touches bin wall 2", "forearm touches part 7",
-  // "gripper touches the measured surface".
+  // "gripper touches the measured surface at (712, 80, 61) mm".
   std::string text(const std::string& proxy) const;
 };
 
