@@ -499,11 +499,15 @@ json calibrate(CellClient& client, const cell::CellConfig& cell, const Options& 
 // bounding box, which register_fine_view's scan starts from (an outline's centroid lies
 // ~25 mm towards a connecting rod's big eye). Only the calibrated rig and the cell's bin are
 // used.
-std::optional<Eigen::Vector3d> find_reference_part(const cv::Mat& image,
-                                                   const geometry::StereoRig& rig,
-                                                   const Eigen::Isometry3d& flange,
-                                                   const cell::CellConfig& cell,
-                                                   double part_height) {
+struct RoughPart {
+  Eigen::Vector3d position;  // on the floor, base frame
+  // The rectangle's shorter side on the floor (unit, base frame): the way a part tipped onto
+  // its rim leans, or the opposite way.
+  Eigen::Vector3d across;
+};
+std::optional<RoughPart> find_reference_part(const cv::Mat& image, const geometry::StereoRig& rig,
+                                             const Eigen::Isometry3d& flange,
+                                             const cell::CellConfig& cell, double part_height) {
   const Eigen::Isometry3d base_to_camera = (flange * rig.left_in_flange).inverse();
   std::vector<cv::Point> floor;
   for (const auto& [sx, sy] : {std::pair{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}) {
@@ -536,18 +540,27 @@ std::optional<Eigen::Vector3d> find_reference_part(const cv::Mat& image,
     }
   }
   if (!biggest) return std::nullopt;
-  const cv::Point2f middle = cv::minAreaRect(*biggest).center;
+  const cv::RotatedRect rect = cv::minAreaRect(*biggest);
+  cv::Point2f corners[4];
+  rect.points(corners);
+  const cv::Point2f side_a = corners[1] - corners[0], side_b = corners[2] - corners[1];
+  const cv::Point2f shorter = cv::norm(side_a) < cv::norm(side_b) ? side_a : side_b;
+  const cv::Point2f middle = rect.center;
+  const cv::Point2f beside = middle + shorter * (10 / std::max(1e-6, cv::norm(shorter)));
   const cv::Matx33d k(rig.left.fx, 0, rig.left.cx, 0, rig.left.fy, rig.left.cy, 0, 0, 1);
-  std::vector<cv::Point2d> in{{middle.x, middle.y}}, out;
+  std::vector<cv::Point2d> in{{middle.x, middle.y}, {beside.x, beside.y}}, out;
   cv::undistortPoints(in, out, k,
                       std::vector<double>(rig.left.distortion.begin(), rig.left.distortion.end()));
   const Eigen::Isometry3d camera = base_to_camera.inverse();
-  const Eigen::Vector3d ray = camera.linear() * Eigen::Vector3d(out[0].x, out[0].y, 1);
   const Eigen::Vector3d up = cell.bin.pose.linear().col(2);
   const Eigen::Vector3d plane = cell.bin.pose.translation() + up * part_height / 2;
-  const double along = (plane - camera.translation()).dot(up) / ray.dot(up);
-  const Eigen::Vector3d mid = camera.translation() + along * ray;
-  return mid - up * part_height / 2;  // on the floor, below the part's middle
+  const auto on_plane = [&](const cv::Point2d& p) -> Eigen::Vector3d {
+    const Eigen::Vector3d ray = camera.linear() * Eigen::Vector3d(p.x, p.y, 1);
+    return camera.translation() + (plane - camera.translation()).dot(up) / ray.dot(up) * ray;
+  };
+  const Eigen::Vector3d mid = on_plane(out[0]);
+  return RoughPart{mid - up * part_height / 2,  // on the floor, below the part's middle
+                   (on_plane(out[1]) - mid).normalized()};
 }
 
 // Looking down at `point` (straight, or tilted towards `azimuth_deg` in the bin's xy plane)
@@ -615,29 +628,47 @@ struct FaceRegistration {
   json overview_files = json::array();
 };
 
-// Registers the face of the part that looks up in binpick-sim's reference scene `scene`: the
-// part found in the overview, its exposure (or `exposure` when given), its pose measured in
-// a fine view, fine models from that view and two tilted ones (paper Fig. 7), and overview
+// How the reference part lies in one of binpick-sim's reference scenes.
+struct Lie {
+  std::string scene;        // binpick-sim --scene
+  std::string words;        // " upside down": after the part's name in messages
+  std::string prefix;       // of the captures' files
+  sim::Face face;           // the one that looks up
+  Eigen::Isometry3d lying;  // on the floor (sim::upside_down, sim::tipped_over)
+  // Tipped, the part is registered for the overview only: the fine search looks at a leaning
+  // part along its face's normal, where the models of the face lying flat fit.
+  bool tipped = false;
+};
+
+Lie flat_lie(const sim::PartModel& part, sim::Face face) {
+  if (face == sim::Face::top) return {"reference", "", "", face, Eigen::Isometry3d::Identity()};
+  return {"reference-upside-down", " upside down", "upside-down-", face,
+          sim::upside_down(part.mesh)};
+}
+
+// Registers the face of the part that looks up in binpick-sim's reference scene `lie.scene`:
+// the part found in the overview, its exposure (or `exposure` when given), its pose measured
+// in a fine view, fine models from that view and two tilted ones (paper Fig. 7), and overview
 // models (two contrast thresholds, and a view with the part off the image centre: the
 // overview sees parts all over the bin, in perspective). The models are saved and appended
 // to `registration`; their files are numbered on from those already there.
 FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell, const Options& o,
                                const cell::CellData& data, const std::filesystem::path& work_dir,
                                const geometry::StereoRig& rig, const sim::PartModel& part,
-                               sim::Face face, std::optional<double> exposure,
+                               const Lie& lie, std::optional<double> exposure,
                                cell::PartRegistration& registration) {
   const double fine = registration.fine_distance.value_or(cell.poses.fine_distance);
   const std::string& name = part.part.name;
-  const bool top = face == sim::Face::top;
-  const std::string scene_name = top ? "reference" : "reference-upside-down";
-  const std::string prefix = top ? "" : "upside-down-";
+  const sim::Face face = lie.face;
+  const bool top = face == sim::Face::top && !lie.tipped;
+  const std::string& prefix = lie.prefix;
   const Eigen::Isometry3d flange_to_left = rig.left_in_flange.inverse();
   const double height = sim::top_height(part.mesh);
 
-  std::cout << "registration of " << name << (top ? "" : " upside down") << ": binpick-sim --scene "
-            << scene_name << " --part " << name << std::endl;
-  const Scene scene(client, o, work_dir / (scene_name + "-" + name),
-                    {"--scene", scene_name, "--part", name});
+  std::cout << "registration of " << name << lie.words << ": binpick-sim --scene " << lie.scene
+            << " --part " << name << std::endl;
+  const Scene scene(client, o, work_dir / (lie.scene + "-" + name),
+                    {"--scene", lie.scene, "--part", name});
 
   // The overview, through the calibrated hand-eye transform; at the base exposure, which
   // finds the part's outline well enough.
@@ -645,9 +676,10 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   const auto search = client.capture(msg::CapturePurpose::overview, kBaseExposure);
   const auto captures = data.part_folder(name) / "captures";
   std::filesystem::create_directories(captures);
-  const auto rough = find_reference_part(grey(search.left), rig,
+  const auto found = find_reference_part(grey(search.left), rig,
                                          geometry::from_msg(search.flange_pose), cell, height);
-  if (!rough) throw PrepareError(name + ": no part found on the bin floor in the overview image");
+  if (!found) throw PrepareError(name + ": no part found on the bin floor in the overview image");
+  const Eigen::Vector3d* rough = &found->position;
   std::cout << "  part found in the overview near x " << std::setprecision(4) << rough->x() * 1e3
             << " y " << rough->y() * 1e3 << " mm" << std::endl;
 
@@ -655,34 +687,74 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   FaceRegistration out;
   pose::RegistrationOptions options;
   options.face = face;
+  options.lying = lie.lying;
   const auto file = [&](const char* kind, std::size_t index) {
     return std::string(kind) + "_" + std::to_string(index) + ".yml";
   };
   // The rough position is on the floor; the views look at the taught face's centre.
   const Eigen::Vector3d face_centre = sim::taught_face_centre(part.part, face);
-  const double face_height = top ? face_centre.z() : height - face_centre.z();
-  client.move(fine_camera(cell, rig, *rough + cell.bin.pose.linear().col(2) * face_height, fine) *
-                  flange_to_left,
-              "the fine view above the part");
-  out.exposure = exposure ? *exposure : settle_exposure(client, name);
-  const auto fine_view = stereo_view(
-      client.capture(msg::CapturePurpose::registration, out.exposure), captures, prefix + "fine-0");
-  out.fine = pose::register_fine_view(fine_view, rig, part, cell.bin.pose, *rough,
-                                      file("fine", registration.fine_models.size()), options);
+  const Eigen::Vector3d aim =
+      *rough + cell.bin.pose.linear().col(2) * (lie.lying * face_centre).z();
+  if (!lie.tipped) {
+    client.move(fine_camera(cell, rig, aim, fine) * flange_to_left, "the fine view above the part");
+    out.exposure = exposure ? *exposure : settle_exposure(client, name);
+    const auto fine_view =
+        stereo_view(client.capture(msg::CapturePurpose::registration, out.exposure), captures,
+                    prefix + "fine-0");
+    out.fine = pose::register_fine_view(fine_view, rig, part, cell.bin.pose, *rough,
+                                        file("fine", registration.fine_models.size()), options);
+  } else {
+    // Seen from straight above, a face leaning this far shows its holes' rims half hidden by
+    // their bores: the fine view looks along the face's normal (as the sequencer's face view,
+    // up to 40 degrees), which leans across the outline's longer side, one way or the other;
+    // less tilted where the robot does not reach (x <= 1 m in the reference cell).
+    out.exposure = exposure.value_or(kBaseExposure);
+    const Eigen::Vector3d across = cell.bin.pose.linear().transpose() * found->across;
+    const double lean_deg = sim::lean_from_flat(lie.lying) / kDeg;
+    out.fine.reason = "no fine view along its face reached";
+    int views = 0;
+    for (const double sign : {1.0, -1.0}) {
+      const double azimuth_deg = std::atan2(sign * across.y(), sign * across.x()) / kDeg;
+      for (const double tilt_deg : {std::min(lean_deg, 40.0), std::min(lean_deg, 40.0) / 2}) {
+        try {
+          client.move(fine_camera(cell, rig, aim, fine, tilt_deg, azimuth_deg) * flange_to_left,
+                      "a fine view along the tipped part's face");
+        } catch (const MoveRefused&) {
+          continue;
+        }
+        const auto view =
+            stereo_view(client.capture(msg::CapturePurpose::registration, out.exposure), captures,
+                        prefix + "fine-" + std::to_string(views++));
+        options.lean_azimuth_deg = azimuth_deg;
+        out.fine = pose::register_fine_view(view, rig, part, cell.bin.pose, *rough,
+                                            file("fine", registration.fine_models.size()), options);
+        break;
+      }
+      if (out.fine.ok) break;
+    }
+  }
   if (!out.fine.ok) {
-    throw PrepareError(name + ": reference registration" + (top ? "" : " upside down") +
+    throw PrepareError(name + ": reference registration" + lie.words +
                        " failed: " + out.fine.reason);
   }
-  save_model(data, name, out.fine);
-  registration.fine_models.push_back(out.fine.registered);
-  out.fine_files.push_back(out.fine.registered.file);
+  if (!lie.tipped) {
+    save_model(data, name, out.fine);
+    registration.fine_models.push_back(out.fine.registered);
+    out.fine_files.push_back(out.fine.registered.file);
+  }
   const Eigen::Isometry3d laid = out.fine.reference_pose;
   const Eigen::Vector3d origin = laid.translation();
   std::cout << "  " << (top ? "reference pose" : "pose") << ": (" << (origin * 1e3).transpose()
             << ") mm, " << out.fine.object.features_used.size() << " features, reprojection "
-            << out.fine.object.rms_reprojection_px << " px" << std::endl;
+            << out.fine.object.rms_reprojection_px << " px";
+  if (lie.tipped) {
+    std::cout << ", leaning " << sim::lean_from_flat(cell.bin.pose.inverse() * laid) / kDeg
+              << " deg";
+  }
+  std::cout << std::endl;
 
   for (const auto& [tilt, azimuth] : {std::pair{8.0, 0.0}, {8.0, 90.0}}) {
+    if (lie.tipped) break;
     const std::string f = file("fine", registration.fine_models.size());
     client.move(fine_camera(cell, rig, laid * face_centre, fine, tilt, azimuth) * flange_to_left,
                 "a tilted fine view");
@@ -717,9 +789,11 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   cv::imwrite((captures / (prefix + "overview-left.png")).string(), overview_left);
   const Eigen::Isometry3d overview_flange = geometry::from_msg(overview.flange_pose);
   const auto first = add_overview(overview_left, overview_flange, options);
-  auto low_contrast = options;
-  low_contrast.model.contrast = first.model.contrast * 0.6;
-  add_overview(overview_left, overview_flange, low_contrast);
+  if (!lie.tipped) {
+    auto low_contrast = options;
+    low_contrast.model.contrast = first.model.contrast * 0.6;
+    add_overview(overview_left, overview_flange, low_contrast);
+  }
   Eigen::Isometry3d aside = cell::overview_camera_pose(cell);
   aside.translation() += cell.bin.pose.linear() * Eigen::Vector3d(0.15, 0.1, 0);
   client.move(aside * flange_to_left, "an overview pose aside");
@@ -728,6 +802,42 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   cv::imwrite((captures / (prefix + "overview-aside-left.png")).string(), aside_left);
   add_overview(aside_left, geometry::from_msg(aside_frame.flange_pose), options);
   return out;
+}
+
+// Parts lean on their rim against a wall or a neighbour in a pile (a hub, 49 degrees from
+// upside down), where the models of the face lying flat do not find them: overview models of
+// the part tipped over (sim::tipped_over), its bottom face up, when it leans 20-70 degrees
+// that way. A part that does not tip, or whose tipped registration fails, is reported so and
+// keeps its flat models.
+json register_tipped(CellClient& client, const cell::CellConfig& cell, const Options& o,
+                     const cell::CellData& data, const std::filesystem::path& work_dir,
+                     const geometry::StereoRig& rig, const sim::PartModel& part, double exposure,
+                     cell::PartRegistration& registration) {
+  Eigen::Isometry3d lying;
+  try {
+    lying = sim::tipped_over(part.mesh);
+  } catch (const std::invalid_argument& e) {
+    return {{"skipped", e.what()}};
+  }
+  const double lean_deg = sim::lean_from_flat(lying) / kDeg;
+  if (lean_deg < 20 || lean_deg > 70) {
+    return {{"skipped", "tipped over it leans " + std::to_string(lean_deg) +
+                            " deg, not 20-70: its flat models serve"}};
+  }
+  const Lie lie{"reference-tipped", " tipped over", "tipped-", sim::Face::bottom, lying, true};
+  try {
+    const auto tipped =
+        register_face(client, cell, o, data, work_dir, rig, part, lie, exposure, registration);
+    return {{"pose", pose_json(tipped.fine.reference_pose)},
+            {"lean_deg",
+             sim::lean_from_flat(cell.bin.pose.inverse() * tipped.fine.reference_pose) / kDeg},
+            {"features_used", tipped.fine.object.features_used},
+            {"reprojection_rms_px", tipped.fine.object.rms_reprojection_px},
+            {"overview_models", tipped.overview_files}};
+  } catch (const PrepareError& e) {
+    std::cout << "  not registered tipped over: " << e.what() << std::endl;
+    return {{"skipped", e.what()}};
+  }
 }
 
 // The part's registration: its top face lying as taught (the reference pose, the exposure),
@@ -750,8 +860,8 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
   std::cout << "fine views of " << name << " from " << std::setprecision(4)
             << *registration.fine_distance * 1e3 << " mm: its faces' features whole in both images"
             << std::endl;
-  const auto top =
-      register_face(client, cell, o, data, work_dir, rig, part, sim::Face::top, {}, registration);
+  const auto top = register_face(client, cell, o, data, work_dir, rig, part,
+                                 flat_lie(part, sim::Face::top), {}, registration);
   registration.reference_pose = top.fine.reference_pose;
   registration.reference_flange = top.fine.reference_flange;
   json report = {{"part", name},
@@ -765,13 +875,16 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
   const bool has_bottom = std::any_of(part.part.features.begin(), part.part.features.end(),
                                       [](const sim::Feature& f) { return f.normal.z() < -0.999; });
   if (has_bottom) {
-    const auto bottom = register_face(client, cell, o, data, work_dir, rig, part, sim::Face::bottom,
-                                      top.exposure, registration);
+    const auto bottom =
+        register_face(client, cell, o, data, work_dir, rig, part, flat_lie(part, sim::Face::bottom),
+                      top.exposure, registration);
     report["upside_down"] = {{"pose", pose_json(bottom.fine.reference_pose)},
                              {"features_used", bottom.fine.object.features_used},
                              {"reprojection_rms_px", bottom.fine.object.rms_reprojection_px},
                              {"overview_models", bottom.overview_files},
                              {"fine_models", bottom.fine_files}};
+    report["tipped"] =
+        register_tipped(client, cell, o, data, work_dir, rig, part, top.exposure, registration);
   }
 
   for (const auto& g : part.part.grasps) {

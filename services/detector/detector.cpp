@@ -158,6 +158,14 @@ void resolve_face_normals(std::vector<msg::Candidate>& candidates,
     if (std::abs(mirrored.dot(plane)) > std::abs(n.dot(plane))) {
       c.face_normal = {mirrored.x(), mirrored.y(), mirrored.z()};
     }
+    // A leaning face's match scale gives its depth only roughly: along the camera's ray, the
+    // candidate goes to the height of the surface measured there.
+    const Eigen::Vector3d p(c.position.x, c.position.y, c.position.z);
+    const Eigen::Vector3d ray = (p - camera_pose.translation()).normalized();
+    if (std::abs(ray.z()) > 1e-6) {
+      const Eigen::Vector3d q = p + (mean.z() - p.z()) / ray.z() * ray;
+      c.position = {q.x(), q.y(), q.z()};
+    }
   }
 }
 

@@ -112,7 +112,10 @@ Eigen::Vector3d seen_face_normal(const std::optional<Eigen::Isometry3d>& part_in
 // overview's surface (base frame) lie within `radius` of a candidate's position along the
 // floor, the normal of the plane fitted through them picks the side: the candidate's face
 // normal is mirrored about the camera's optical axis at `camera_pose` when the mirror lies
-// nearer that plane's. Candidates without a normal, or leaning less than 5°, stay.
+// nearer that plane's, and the candidate moves along its camera ray to those points' mean
+// height (a leaning face's match scale gives its depth only roughly: ~100 mm off for a hub
+// leaning 60° matched with a 49° model). Candidates without a normal, or leaning less than
+// 5°, stay.
 void resolve_face_normals(std::vector<msg::Candidate>& candidates,
                           const std::vector<Eigen::Vector3d>& surface,
                           const Eigen::Isometry3d& camera_pose, double radius = 0.05,

@@ -52,6 +52,9 @@ options (each overrides the settings file):
                         reference    one --part lying flat on its bottom face within 30 mm
                                      of the floor's centre, at a seeded angle
                         reference-upside-down  the same part turned over, lying on its top
+                        reference-tipped  turned over and tipped onto its rim, as parts lean
+                                     on a wall or a neighbour (sim::tipped_over: a hub 49 deg
+                                     from upside down, on its flange's rim and its hub's end)
                       still scenes (calibration, reference*) have no physics: a released
                       part leaves the world
   --target COLSxROWS  the calibration target's inner corners (default 11x8; COLS != ROWS)
@@ -74,7 +77,8 @@ options (each overrides the settings file):
   --version           the version
 
 settings file (SI units unless the key says otherwise):
-  scene: pile                          # pile, calibration, reference, reference-upside-down
+  scene: pile                          # pile, calibration, reference, reference-upside-down,
+                                       # reference-tipped
   target: {inner_corners: [11, 8], square_mm: 12}         # the calibration scene's board
   port: 30700
   time_scale: 1
@@ -93,7 +97,7 @@ settings file (SI units unless the key says otherwise):
 Start-up errors exit with status 2 and one line on stderr.
 )";
 
-enum class Scene { pile, calibration, reference, reference_upside_down };
+enum class Scene { pile, calibration, reference, reference_upside_down, reference_tipped };
 
 struct Settings {
   Scene scene = Scene::pile;
@@ -125,8 +129,8 @@ void load_settings(const std::string& path, Settings& s) {
   const auto top = file.as_map({"scene", "target", "port", "time_scale", "seed", "error_model",
                                 "workspace", "limits", "home", "gripper", "link_timeout", "world"});
   if (const auto v = top.optional("scene")) {
-    s.scene = static_cast<Scene>(
-        v->as_choice({"pile", "calibration", "reference", "reference-upside-down"}));
+    s.scene = static_cast<Scene>(v->as_choice(
+        {"pile", "calibration", "reference", "reference-upside-down", "reference-tipped"}));
   }
   if (const auto v = top.optional("target")) {
     const auto m = v->as_map({"inner_corners", "square_mm"});
@@ -211,8 +215,12 @@ Settings parse(const std::vector<std::string>& args) {
         s.scene = Scene::reference;
       } else if (v == "reference-upside-down") {
         s.scene = Scene::reference_upside_down;
+      } else if (v == "reference-tipped") {
+        s.scene = Scene::reference_tipped;
       } else {
-        reader.fail("--scene: expected pile, calibration, reference or reference-upside-down");
+        reader.fail(
+            "--scene: expected pile, calibration, reference, reference-upside-down or "
+            "reference-tipped");
       }
     } else if (reader.is("--target")) {
       const auto& v = reader.value();
@@ -311,12 +319,15 @@ int main(int argc, char** argv) {
             settings.world);
         break;
       case Scene::reference:
-      case Scene::reference_upside_down: {
-        const double height = binpick::sim::top_height(model.mesh);
-        const auto up = settings.scene == Scene::reference ? binpick::sim::Face::top
-                                                           : binpick::sim::Face::bottom;
+      case Scene::reference_upside_down:
+      case Scene::reference_tipped: {
+        const Eigen::Isometry3d lying = settings.scene == Scene::reference
+                                            ? Eigen::Isometry3d::Identity()
+                                        : settings.scene == Scene::reference_upside_down
+                                            ? binpick::sim::upside_down(model.mesh)
+                                            : binpick::sim::tipped_over(model.mesh);
         world.emplace(std::move(model), cell.bin,
-                      std::vector{binpick::sim::place_reference_part(cell.bin, seed, up, height)},
+                      std::vector{binpick::sim::place_reference_part(cell.bin, seed, lying)},
                       std::nullopt, settings.world);
         break;
       }

@@ -55,18 +55,15 @@ CalibrationTarget place_calibration_target(const Bin& bin, int inner_cols, int i
   return t;
 }
 
-Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed, Face up,
-                                       double part_height) {
+Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed,
+                                       const Eigen::Isometry3d& lying) {
   Random random(seed ^ 0x7ef3e7ce);
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.translation() = Eigen::Vector3d(random.uniform(-0.03, 0.03), random.uniform(-0.03, 0.03), 0);
   pose.linear() = Eigen::AngleAxisd(random.uniform(-std::numbers::pi, std::numbers::pi),
                                     Eigen::Vector3d::UnitZ())
                       .toRotationMatrix();
-  // Turned over, it lies on its top: its highest point on the floor.
-  if (up == Face::bottom)
-    pose = pose * Eigen::Translation3d(0, 0, part_height) * turned_over_about_x();
-  return bin.pose * pose;
+  return bin.pose * pose * lying;
 }
 
 SimWorld::SimWorld(PartModel model, const Bin& bin, const PileOptions& pile, WorldConfig config)

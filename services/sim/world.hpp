@@ -50,11 +50,13 @@ struct CalibrationTarget {
 // person lays it down, so that the calibration has to find it.
 CalibrationTarget place_calibration_target(const Bin& bin, int inner_cols, int inner_rows,
                                            double square, std::uint64_t seed);
-// Where the reference scene puts its part: lying on its bottom face (part z up, the face the
-// features are taught on) within 30 mm of the floor's centre, turned by any angle (seeded);
-// with `up` bottom turned over onto its top, `part_height` (its highest z) the lift.
-Eigen::Isometry3d place_reference_part(const Bin& bin, std::uint64_t seed, Face up = Face::top,
-                                       double part_height = 0);
+// Where the reference scenes put their part: lying on the floor as `lying` (its pose in the
+// floor's frame: flat on its bottom face by default, the face the features are taught on;
+// sim::upside_down, sim::tipped_over), within 30 mm of the floor's centre, turned about the
+// floor's normal by any angle (seeded).
+Eigen::Isometry3d place_reference_part(
+    const Bin& bin, std::uint64_t seed,
+    const Eigen::Isometry3d& lying = Eigen::Isometry3d::Identity());
 
 struct WorldPart {
   int id = 0;

@@ -122,7 +122,7 @@ std::vector<Bound> step_bounds(const std::vector<sim::Box>& boxes) {
 }
 
 // The measured points that are not the part to grasp's: outside the bound of each of its
-// steps (step_bounds), grown by `margin`, and not within `above` over a step's top. A step's
+// steps (step_bounds), grown by `margin`, and not within `above` over a step. A step's
 // bound, not its boxes: a block-matched cell across the part's rim or bore mixes its depth
 // with what lies below, and within one step's outline and height nothing else can lie. Not
 // the whole part's bound: a neighbour can reach in over a lower step (a hub standing beside a
@@ -135,29 +135,31 @@ SplitSurface surface_of_others(const std::vector<Eigen::Vector3d>& surface,
                                const std::vector<Bound>& steps,
                                const Eigen::Isometry3d& target_pose, double margin, double above,
                                const Eigen::Vector3d& up) {
-  // Each step's top (as the part lies, upright or not): where its highest corner is.
-  std::vector<double> tops;
-  for (const Bound& b : steps) {
-    double top = -std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 8; ++i) {
-      const Eigen::Vector3d corner(i & 1 ? b.hi.x() : b.lo.x(), i & 2 ? b.hi.y() : b.lo.y(),
-                                   i & 4 ? b.hi.z() : b.lo.z());
-      top = std::max(top, up.dot(target_pose * corner));
-    }
-    tops.push_back(top);
-  }
   const Eigen::Isometry3d to_part = target_pose.inverse();
   const Eigen::Vector3d up_in_part = to_part.linear() * up;
   SplitSurface out;
   out.others.reserve(surface.size());
   for (const Eigen::Vector3d& p : surface) {
     bool own = false;
-    for (std::size_t k = 0; k < steps.size() && !own; ++k) {
-      // Lowered onto the step's top by up to `above`, a point above it falls inside its bound.
-      const double rise = std::clamp(up.dot(p) - tops[k], 0.0, above);
-      const Eigen::Vector3d q = to_part * p - rise * up_in_part;
-      own = (q.array() >= steps[k].lo.array() - margin).all() &&
-            (q.array() <= steps[k].hi.array() + margin).all();
+    // Not finite: an obstacle, which Obstacles::set_surface refuses with its index.
+    for (std::size_t k = 0; k < steps.size() && !own && p.allFinite(); ++k) {
+      // Lowered by up to `above`, a point just over the step falls inside its bound: the
+      // segment from it down by `above` meets the grown bound (slabs, in the part frame). A
+      // leaning face is under such points anywhere along it, not only at the step's top.
+      const Eigen::Vector3d q = to_part * p;
+      const Eigen::Vector3d d = -above * up_in_part;
+      double t0 = 0, t1 = 1;
+      for (int i = 0; i < 3 && t0 <= t1; ++i) {
+        const double lo = steps[k].lo[i] - margin, hi = steps[k].hi[i] + margin;
+        if (std::abs(d[i]) < 1e-12) {
+          if (q[i] < lo || q[i] > hi) t1 = -1;
+          continue;
+        }
+        const double a = (lo - q[i]) / d[i], b = (hi - q[i]) / d[i];
+        t0 = std::max(t0, std::min(a, b));
+        t1 = std::min(t1, std::max(a, b));
+      }
+      own = t0 <= t1;
     }
     (own ? out.own : out.others).push_back(p);
   }

@@ -410,6 +410,38 @@ TEST_F(PlannerTest, MeasuredSurfaceOverThePartIsRefusedButItsOwnIsNot) {
   EXPECT_THROW(planner().plan(r), std::invalid_argument);
 }
 
+// A hub tipped onto its rim (sim::tipped_over) shows its bottom face 49 degrees askew; its
+// measured surface comes out up to ~15 mm high in front of the face at the bore's rim, where
+// the jaws go in: those points are its own. A face 25 mm over it is something else.
+TEST_F(PlannerTest, SurfaceJustOverATippedHubsFaceIsItsOwn) {
+  const sim::PartModel& hub = **hub_;
+  const Eigen::Isometry3d part = at(0.02, -0.01, 0) * rz(30 * deg) * sim::tipped_over(hub.mesh);
+  Request r;
+  r.part = "wheel_hub";
+  r.pose = in_bin(part);
+  // Points over the face's annulus around the bore, `over` above it along the floor's normal.
+  const auto face_ring = [&](double over) {
+    std::vector<Eigen::Vector3d> points;
+    for (double a = 0; a < 2 * pi; a += pi / 12) {
+      for (const double rho : {0.029, 0.034, 0.04}) {
+        const Eigen::Vector3d on_face =
+            bin().pose * part * Eigen::Vector3d(rho * std::cos(a), rho * std::sin(a), 0);
+        points.push_back(on_face + over * bin().pose.linear().col(2));
+      }
+    }
+    return points;
+  };
+  r.surface = face_ring(0.012);
+  const Plan plan = planner().plan(r);
+  ASSERT_TRUE(plan.ok()) << plan.reason;
+  EXPECT_EQ(hub.part.grasps[static_cast<std::size_t>(plan.grasp)].id, "bore_inside_upside_down");
+  EXPECT_NEAR(plan.criteria.tilt / deg, 49.4, 0.5);
+  r.surface = face_ring(0.025);
+  const Plan covered = planner().plan(r);
+  ASSERT_FALSE(covered.ok());
+  EXPECT_EQ(covered.refusal, Refusal::collision_surface) << covered.reason;
+}
+
 // A neighbour's boss leaning in over the flange beside the part's own hub, 40 mm up: inside
 // the bound of the whole part (47 mm high), yet no step of the part is there, so it is an
 // obstacle: the jaws on the hub's outside would go down through it, those inside the bore not.

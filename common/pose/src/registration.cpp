@@ -16,11 +16,13 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180;
 
 // Centre of the part's bounding box in its xy plane: what segmenting it from above finds.
-Eigen::Vector2d outline_centre(const sim::Mesh& mesh) {
+// Of the mesh lying on the floor as `lying`.
+Eigen::Vector2d outline_centre(const sim::Mesh& mesh, const Eigen::Isometry3d& lying) {
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = -lo;
   for (const auto& v : mesh.vertices) {
-    lo = lo.cwiseMin(v.head<2>());
-    hi = hi.cwiseMax(v.head<2>());
+    const Eigen::Vector2d p = (lying * v).head<2>();
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
   }
   return 0.5 * (lo + hi);
 }
@@ -191,22 +193,38 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
       symmetry == 0 ? 1 : static_cast<int>(std::ceil(range_deg / options.rotation_step_deg));
   const Eigen::Vector2d rough_on_floor =
       (floor_in_base.inverse() * rough_position_in_base).head<2>();
-  // Upside down the part lies on its top: turned over about x, lifted by its height.
-  const bool upside_down = options.face == sim::Face::bottom;
-  const double height = sim::top_height(part.mesh);
   const Eigen::Isometry3d lying =
-      upside_down ? Eigen::Translation3d(0, 0, height) * sim::turned_over_about_x()
-                  : Eigen::Isometry3d::Identity();
-  Eigen::Vector2d centre = outline_centre(part.mesh);
-  if (upside_down) centre.y() = -centre.y();
+      options.lying.value_or(options.face == sim::Face::bottom ? sim::upside_down(part.mesh)
+                                                               : Eigen::Isometry3d::Identity());
+  // Flat, a turn about the floor's normal is one about the part's z; leaning, the direction it
+  // leans in turns too, all round.
+  const bool leaning = std::abs(lying.linear()(2, 2)) < 0.999;
+  // The turns about the floor's normal: none flat; leaning, all round or about where its face
+  // is known to lean (lying's face leans towards `face_azimuth`).
+  std::vector<double> turns{0};
+  if (leaning) {
+    const Eigen::Vector3d face_normal =
+        lying.linear() * Eigen::Vector3d(0, 0, options.face == sim::Face::top ? 1 : -1);
+    const double face_azimuth = std::atan2(face_normal.y(), face_normal.x()) / kDeg;
+    const double from = options.lean_azimuth_deg ? *options.lean_azimuth_deg - face_azimuth -
+                                                       options.lean_azimuth_range_deg
+                                                 : 0;
+    const double span = options.lean_azimuth_deg ? 2 * options.lean_azimuth_range_deg : 360;
+    const int n = std::max(1, static_cast<int>(std::ceil(span / options.rotation_step_deg)));
+    turns.clear();
+    for (int k = 0; k <= n - (options.lean_azimuth_deg ? 0 : 1); ++k) {
+      turns.push_back(from + span * k / n);
+    }
+  }
+  const int azimuths = static_cast<int>(turns.size());
   const int rings =
       options.position_step > 0
           ? static_cast<int>(std::ceil(options.position_search / options.position_step))
           : 0;
-  // Of the part flat on the floor only the circles facing up can be seen.
+  // Of the part on the floor only the circles facing up can be seen.
   std::size_t circles = 0;
   for (const auto& f : part.part.features) {
-    circles += f.kind == sim::FeatureKind::circle && (upside_down ? -1 : 1) * f.normal.z() > 0;
+    circles += f.kind == sim::FeatureKind::circle && (lying.linear() * f.normal).z() > 0;
   }
 
   auto scan = options;
@@ -215,19 +233,27 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
   best.status = vision::PoseStatus::too_few_features;
   best.reason = "no hypothesis tried";
   std::vector<detail::Measured> best_measured;
-  // Hypotheses: the part flat on the floor, turned about its z, its outline's centre on a
-  // grid around the rough position, nearest rings first.
+  // Hypotheses: the part lying on the floor, turned about its z (within its symmetry) and, when
+  // it leans, about the floor's normal, its outline's centre on a grid around the rough
+  // position, nearest rings first.
+  std::vector<std::pair<Eigen::Isometry3d, Eigen::Vector2d>> spins;  // lying, outline centre
+  for (int a = 0; a < angles; ++a) {
+    const Eigen::Isometry3d spun =
+        lying * Eigen::AngleAxisd(a * range_deg / angles * kDeg, Eigen::Vector3d::UnitZ());
+    spins.emplace_back(spun, outline_centre(part.mesh, spun));
+  }
   for (int ring = 0; ring <= rings; ++ring) {
     for (int i = -ring; i <= ring; ++i) {
       for (int j = -ring; j <= ring; ++j) {
         if (std::max(std::abs(i), std::abs(j)) != ring) continue;
         const Eigen::Vector2d at = rough_on_floor + options.position_step * Eigen::Vector2d(i, j);
-        for (int a = 0; a < angles; ++a) {
-          const Eigen::Rotation2Dd turn(a * range_deg / angles * kDeg);
+        for (int k = 0; k < azimuths * angles; ++k) {
+          const auto& [spun, centre] = spins[static_cast<std::size_t>(k % angles)];
+          const Eigen::Rotation2Dd turn(turns[static_cast<std::size_t>(k / angles)] * kDeg);
           const Eigen::Vector2d origin = at - turn * centre;
           const Eigen::Isometry3d part_in_base =
               floor_in_base * Eigen::Translation3d(origin.x(), origin.y(), 0) *
-              Eigen::AngleAxisd(turn.angle(), Eigen::Vector3d::UnitZ()) * lying;
+              Eigen::AngleAxisd(turn.angle(), Eigen::Vector3d::UnitZ()) * spun;
           auto measured = detail::measure_predicted(view, rig, part.part,
                                                     base_in_left * part_in_base, scan.circle);
           auto pose = detail::solve(measured, part_features, rig, view.flange_in_base,

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -412,6 +413,53 @@ TEST_F(PartPoseTest, TheUpsideDownFaceRegisteredHasItsOwnModel) {
   }
   EXPECT_EQ(errors_mm.size(), 6U);
   EXPECT_LT(median(errors_mm), 1.0);
+}
+
+// The reference part tipped over onto its rim (binpick-sim's reference-tipped scene, as hubs
+// lean on a wall in the pile) is measured from its bottom face's features, 49 degrees askew,
+// in a view tilted 40 degrees towards where that face leans, known to some degrees: the
+// scan turns the way it leans about that.
+TEST_F(PartPoseTest, TheTippedOverPartIsMeasuredAlongItsFace) {
+  const Eigen::Isometry3d lying = sim::tipped_over(cell_->hub().mesh);
+  const Eigen::Isometry3d laid = cell_->cell().bin.pose * Eigen::Translation3d(0.012, -0.02, 0) *
+                                 Eigen::AngleAxisd(110 * kDeg, Eigen::Vector3d::UnitZ()) * lying;
+  // The segmentation's point on the floor below the outline's middle, a few millimetres off.
+  const Eigen::Vector3d rough(laid.translation().x() + 0.004, laid.translation().y() - 0.003,
+                              cell_->cell().bin.pose.translation().z());
+  const Eigen::Vector3d face_centre =
+      laid * sim::taught_face_centre(cell_->hub().part, sim::Face::bottom);
+  const Eigen::Vector3d normal = laid.linear() * -Eigen::Vector3d::UnitZ();
+  const double azimuth_deg = std::atan2(normal.y(), normal.x()) / kDeg + 9;
+  const Eigen::Vector3d towards(std::sin(40 * kDeg) * std::cos(azimuth_deg * kDeg),
+                                std::sin(40 * kDeg) * std::sin(azimuth_deg * kDeg),
+                                std::cos(40 * kDeg));
+  // The rig's centre 0.58 m out along `towards`, the left camera half a baseline beside it.
+  const Eigen::Vector3d z = -towards;
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
+  Eigen::Isometry3d left = Eigen::Isometry3d::Identity();
+  left.linear() << x, z.cross(x), z;
+  left.translation() = face_centre + 0.58 * towards -
+                       x * 0.5 * cell_->calibrated().right_in_left.translation().norm();
+  const auto view = cell_->render(left * cell_->calibrated().left_in_flange.inverse(),
+                                  {{&cell_->hub(), laid}}, 9);
+  RegistrationOptions options;
+  options.face = sim::Face::bottom;
+  options.lying = lying;
+  options.lean_azimuth_deg = azimuth_deg;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto tipped = register_fine_view(view, cell_->calibrated(), cell_->hub(),
+                                         cell_->cell().bin.pose, rough, "fine_t.yml", options);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(tipped.ok) << tipped.reason;
+  const double position_mm =
+      (tipped.reference_pose.translation() - laid.translation()).norm() * 1e3;
+  const double rotation_deg = rotation_error_deg(laid, tipped.reference_pose, 5);
+  std::cout << "tipped registration: " << position_mm << " mm, " << rotation_deg << " deg, "
+            << tipped.object.features_used.size() << " features, " << ms << " ms\n";
+  EXPECT_LT(position_mm, 1.0);
+  EXPECT_LT(rotation_deg, 0.5);
+  EXPECT_EQ(model_face(tipped.registered), sim::Face::bottom);
 }
 
 // Without the bore both faces show five coplanar holes on a circle: either face fits, and the

@@ -1,6 +1,7 @@
 // What the twin derives from a part description: mesh, collision boxes, mass, features.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "binpick/sim/part.hpp"
@@ -268,6 +269,43 @@ double max_feature_offset_from_line(const std::vector<Feature>& features) {
 
 Eigen::Isometry3d turned_over_about_x() {
   return Eigen::Isometry3d(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()));
+}
+
+Eigen::Isometry3d upside_down(const Mesh& mesh) {
+  return Eigen::Translation3d(0, 0, top_height(mesh)) * turned_over_about_x();
+}
+
+Eigen::Isometry3d tipped_over(const Mesh& mesh) {
+  const Eigen::Isometry3d turned = upside_down(mesh);
+  // The edge it lies on: the floor-level points' largest x. Tipping by a about it takes a point
+  // (dx, dz) from it (dx > 0) to the floor at tan(a) = dz / dx; the first such point stops it.
+  constexpr double on_floor = 1e-9;
+  double edge = -std::numeric_limits<double>::infinity();
+  for (const auto& v : mesh.vertices) {
+    const Eigen::Vector3d p = turned * v;
+    if (p.z() < on_floor) edge = std::max(edge, p.x());
+  }
+  double angle = std::numbers::pi / 2;
+  bool tips = false;
+  for (const auto& v : mesh.vertices) {
+    const Eigen::Vector3d p = turned * v;
+    if (p.x() - edge > on_floor) {
+      angle = std::min(angle, std::atan2(p.z(), p.x() - edge));
+      tips = true;
+    }
+  }
+  if (!tips) throw std::invalid_argument("tipped_over: no point of the mesh beyond its edge");
+  // About the edge (x = edge on the floor), its far side going down.
+  const Eigen::Isometry3d tip = Eigen::Translation3d(edge, 0, 0) *
+                                Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()) *
+                                Eigen::Translation3d(-edge, 0, 0);
+  Eigen::Isometry3d pose = tip * turned;
+  pose.translation().head<2>().setZero();
+  return pose;
+}
+
+double lean_from_flat(const Eigen::Isometry3d& pose_on_floor) {
+  return std::acos(std::min(1.0, std::abs(pose_on_floor.linear()(2, 2))));
 }
 
 namespace {

@@ -215,6 +215,40 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
   EXPECT_NEAR(sim::taught_face_radius(hub.part, Face::bottom), (50 + 6.5) * mm, 1e-12);
 }
 
+// The mesh's vertices on the floor (within 1e-9 m of its lowest) at `pose`, and the lowest z.
+std::vector<Eigen::Vector3d> on_floor(const Mesh& mesh, const Eigen::Isometry3d& pose,
+                                      double& lowest) {
+  lowest = 1e9;
+  for (const auto& v : mesh.vertices) lowest = std::min(lowest, (pose * v).z());
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& v : mesh.vertices) {
+    if ((pose * v).z() < lowest + 1e-9) out.push_back(pose * v);
+  }
+  return out;
+}
+
+TEST(Part, AHubTippedOverLiesOnItsFlangesRimAndItsHubsEnd) {
+  const PartModel hub = make_part_model(load_part(part_path("wheel_hub")));
+  const Eigen::Isometry3d tipped = tipped_over(hub.mesh);
+  // The hull's cone from the flange's rim (r 65, z 12) to the hub's end (r 35, z 47) on the
+  // floor: 90 - atan(30 / 35) degrees below it, 49.4 from upside down.
+  EXPECT_NEAR(lean_from_flat(tipped) * 180 / pi, 90 - std::atan2(30, 35) * 180 / pi, 0.01);
+  EXPECT_LT(tipped.linear()(2, 2), 0);  // its bottom face looks up
+  EXPECT_NEAR(tipped.translation().head<2>().norm(), 0, 1e-12);
+  double lowest = 0;
+  const auto touching = on_floor(hub.mesh, tipped, lowest);
+  EXPECT_NEAR(lowest, 0, 1e-12);
+  // On the rim and on the hub's end, 46 mm apart along the cone.
+  double apart = 0;
+  for (const auto& a : touching) {
+    for (const auto& b : touching) apart = std::max(apart, (a - b).norm());
+  }
+  EXPECT_NEAR(apart, std::hypot(30, 35) * mm, 0.01 * mm);
+  // Its origin, the bottom face's centre, 57 mm up: as the piles' tipped hubs lie.
+  EXPECT_NEAR(tipped.translation().z(), 0.0572, 0.0005);
+  EXPECT_NEAR(lean_from_flat(Eigen::Isometry3d(turned_over_about_x())), 0, 1e-12);
+}
+
 TEST(Part, BrakeDiscHolesOpenOnTheHat) {
   const Part disc = load_part(part_path("brake_disc"));
   ASSERT_EQ(disc.features.size(), 12u);

@@ -162,6 +162,22 @@ TEST(CellPrepare, CalibratesAndRegistersTheSimulatedCellCloseToItsTrueRig) {
     EXPECT_GE(count_face(*models, sim::Face::top), 1);
     EXPECT_GE(count_face(*models, sim::Face::bottom), 1);
   }
+  // And tipped over onto its rim (binpick-sim's reference-tipped scene), for the overview
+  // only: its models see the bottom face leaning as the sim laid it (49.4 deg), measured.
+  int tipped = 0;
+  for (const auto& m : registration.overview_models) {
+    ASSERT_TRUE(m.part_in_camera);
+    const double lean_deg = sim::lean_from_flat(*m.part_in_camera) * kDeg;
+    if (lean_deg > 5) {
+      ++tipped;
+      EXPECT_NEAR(lean_deg, 49.4, 0.5) << m.file;
+      EXPECT_EQ(pose::model_face(m), sim::Face::bottom) << m.file;
+    }
+  }
+  EXPECT_EQ(tipped, 2);
+  for (const auto& m : registration.fine_models) {
+    EXPECT_LT(sim::lean_from_flat(*m.part_in_camera) * kDeg, 10) << m.file;
+  }
   for (const auto& m : registration.fine_models) {
     if (pose::model_face(m) != sim::Face::bottom) continue;
     for (const auto& f : m.features) EXPECT_NE(f.id.find("_bottom"), std::string::npos) << f.id;

@@ -411,6 +411,18 @@ TEST(FaceNormal, TheModelsFaceTurnedAndLeanedByTheMatchAndTheSurfacePicksItsSide
       << "mirrored to the surface's side";
   EXPECT_LT((normal_of(candidates[1]) - n).norm(), 1e-9) << "the model's side";
   EXPECT_LT((normal_of(candidates[2]) - n).norm(), 1e-9) << "too few points: the model's";
+  // A leaning face's depth from its match's scale is rough: one placed 100 mm too high goes
+  // down its camera ray to the surface measured around it (50 mm up there).
+  std::vector<msg::Candidate> high(1);
+  high[0].position = {0.5, 0, 0.15};
+  high[0].face_normal = {n.x(), n.y(), n.z()};
+  resolve_face_normals(high, surface, camera_pose);
+  const Eigen::Vector3d moved(high[0].position.x, high[0].position.y, high[0].position.z);
+  EXPECT_NEAR(moved.z(), 0.05, 0.005);  // the mean of an uneven grid of a sloping face
+  const Eigen::Vector3d ray =
+      (Eigen::Vector3d(0.5, 0, 0.15) - camera_pose.translation()).normalized();
+  EXPECT_LT((moved - camera_pose.translation()).normalized().cross(ray).norm(), 1e-9)
+      << "on the same ray";
   // A flat face, or none known, is left as it is.
   std::vector<msg::Candidate> flat(2);
   flat[0].position = {0.5, 0, 0.05};

@@ -288,13 +288,26 @@ TEST(StillScene, TheCalibrationTargetLiesFaceUpNearTheFloorCentre) {
 TEST(StillScene, TheReferencePartTurnedOverLiesOnItsTop) {
   const Bin bin = cell_bin();
   const auto model = make_part_model(load_part(wheel_hub()));
-  const auto pose = place_reference_part(bin, 1, Face::bottom, 0.047);
+  const auto pose = place_reference_part(bin, 1, upside_down(model.mesh));
   EXPECT_NEAR(pose.linear().col(2).z(), -1, 1e-12);  // part z down
   EXPECT_NEAR(pose.translation().z(), 0.047, 1e-12);
   double lowest = 1;
   for (const auto& v : model.mesh.vertices) lowest = std::min(lowest, (pose * v).z());
   EXPECT_NEAR(lowest, 0, 1e-9) << "its top on the floor";
   // Where the upright one lies, turned over about its x.
+  const auto upright = place_reference_part(bin, 1);
+  EXPECT_LT((pose.translation().head<2>() - upright.translation().head<2>()).norm(), 1e-12);
+}
+
+TEST(StillScene, TheReferencePartTippedOverLeansOnItsRim) {
+  const Bin bin = cell_bin();
+  const auto model = make_part_model(load_part(wheel_hub()));
+  const auto pose = place_reference_part(bin, 1, tipped_over(model.mesh));
+  EXPECT_NEAR(lean_from_flat(bin.pose.inverse() * pose) * 180 / std::numbers::pi, 49.4, 0.1);
+  EXPECT_LT(pose.linear().col(2).z(), 0);  // its bottom face looks up
+  double lowest = 1;
+  for (const auto& v : model.mesh.vertices) lowest = std::min(lowest, (pose * v).z());
+  EXPECT_NEAR(lowest, 0, 1e-9) << "on its rim on the floor";
   const auto upright = place_reference_part(bin, 1);
   EXPECT_LT((pose.translation().head<2>() - upright.translation().head<2>()).norm(), 1e-12);
 }

@@ -75,9 +75,10 @@ struct PlannerConfig {
   // grown by this) are its own: the pose is known to a fraction of a millimetre, the surface
   // to a few.
   double surface_target_margin = 0.006;  // m
-  // ... and this far above its top: a bright flat face is matched from its borders, and its
-  // surface comes out up to ~10 mm high where the jaws enter. What lies this close on top of
-  // it is the highest candidate of its overview (taken first) and its rough neighbour.
+  // ... and this far above it: a bright flat face is matched from its borders, and its
+  // surface comes out up to ~10 mm high where the jaws enter (a face leaning 50 degrees up to
+  // 15 mm, at its bore's rim). What lies this close on top of it is the highest candidate of
+  // its overview (taken first) and its rough neighbour.
   double surface_target_above = 0.015;  // m
   // Where nothing was measured within this of a measured point of something else, the space
   // is presumed occupied up to that point's height (0: off).

@@ -198,6 +198,14 @@ struct RegistrationOptions {
   // The face that looks up. bottom: the part lies upside down (on its top), its bottom
   // face's features are measured and its bottom face is taught (a model of that face).
   sim::Face face = sim::Face::top;
+  // How the part lies on the floor for register_fine_view's scan: its pose in the floor's frame
+  // up to a turn about the floor's normal (sim::tipped_over: leaning on its rim, `face` the one
+  // that looks up). Unset: flat on `face`'s opposite (sim::upside_down for the bottom).
+  std::optional<Eigen::Isometry3d> lying;
+  // Leaning, the direction its face that looks up leans towards (degrees in the floor's xy
+  // plane from its x), when known, within lean_azimuth_range_deg; unset: all round.
+  std::optional<double> lean_azimuth_deg;
+  double lean_azimuth_range_deg = 20;
   vision::ModelOptions model;  // name and origin are set by the registration
   vision::CircleFeatureOptions circle;
   vision::ObjectFrameOptions frame;

@@ -161,6 +161,19 @@ Eigen::Vector3d taught_face_centre(const Part& part, Face face = Face::top);
 double taught_face_radius(const Part& part, Face face = Face::top);
 // Turns the part over about its x axis: the frame in which its bottom face looks up (+z).
 Eigen::Isometry3d turned_over_about_x();
+// The part turned over onto its top (its highest point on the floor): in the floor's frame (z
+// up, the floor at z = 0), its origin above the floor's origin.
+Eigen::Isometry3d upside_down(const Mesh& mesh);
+// The part turned over onto its top, then tipped about the floor's y over the edge it lies on
+// until a second point of its mesh touches the floor: how a part lies on its rim leaning
+// against a wall or a neighbour (a wheel hub: on its flange's rim and its hub's end, 49.4
+// degrees from upside down, its origin 57 mm up). In the floor's frame (z up, the floor at
+// z = 0), its origin above the floor's origin. std::invalid_argument for a mesh that does not
+// tip (no point beyond the edge).
+Eigen::Isometry3d tipped_over(const Mesh& mesh);
+// The angle between the part's z and the floor's normal, up or down: how far it leans from
+// lying on a face (0 flat or upside down).
+double lean_from_flat(const Eigen::Isometry3d& pose_on_floor);
 // The part's own frame turned over onto the same solid, when there is one: a rod whose bosses
 // mirror about its axis, turned over about x through its mid-plane (a stepped disc has
 // none). A pose and that pose times this turn place the same solid: lying upside down, a rod
