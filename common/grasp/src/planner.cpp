@@ -143,12 +143,14 @@ SplitSurface surface_of_others(const std::vector<Eigen::Vector3d>& surface,
     bool own = false;
     // Not finite: an obstacle, which Obstacles::set_surface refuses with its index.
     for (std::size_t k = 0; k < steps.size() && !own && p.allFinite(); ++k) {
-      // Lowered by up to `above`, a point just over the step falls inside its bound: the
-      // segment from it down by `above` meets the grown bound (slabs, in the part frame). A
-      // leaning face is under such points anywhere along it, not only at the step's top.
+      // Lowered by up to `above`, a point just over the step's face falls inside its bound:
+      // the segment from it down by `above` meets the grown bound through its face (slabs, in
+      // the part frame, entering across z). A leaning face is under such points anywhere along
+      // it, not only at its top; what lies over the step's rim is not its own.
       const Eigen::Vector3d q = to_part * p;
       const Eigen::Vector3d d = -above * up_in_part;
       double t0 = 0, t1 = 1;
+      int entered = -1;  // the slab crossed last on the way in; -1: inside from the start
       for (int i = 0; i < 3 && t0 <= t1; ++i) {
         const double lo = steps[k].lo[i] - margin, hi = steps[k].hi[i] + margin;
         if (std::abs(d[i]) < 1e-12) {
@@ -156,10 +158,13 @@ SplitSurface surface_of_others(const std::vector<Eigen::Vector3d>& surface,
           continue;
         }
         const double a = (lo - q[i]) / d[i], b = (hi - q[i]) / d[i];
-        t0 = std::max(t0, std::min(a, b));
+        if (std::min(a, b) > t0) {
+          t0 = std::min(a, b);
+          entered = i;
+        }
         t1 = std::min(t1, std::max(a, b));
       }
-      own = t0 <= t1;
+      own = t0 <= t1 && (entered == -1 || entered == 2);
     }
     (own ? out.own : out.others).push_back(p);
   }
