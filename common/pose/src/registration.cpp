@@ -196,13 +196,11 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
   const Eigen::Isometry3d lying =
       options.lying.value_or(options.face == sim::Face::bottom ? sim::upside_down(part.mesh)
                                                                : Eigen::Isometry3d::Identity());
-  // Flat, a turn about the floor's normal is one about the part's z; leaning, the direction it
-  // leans in turns too, all round.
-  const bool leaning = std::abs(lying.linear()(2, 2)) < 0.999;
-  // The turns about the floor's normal: none flat; leaning, all round or about where its face
-  // is known to lean (lying's face leans towards `face_azimuth`).
+  // The turns about the floor's normal: none flat (one about the part's z is the same);
+  // leaning, the way it leans turns too: all round, or about where its face is known to lean
+  // (lying's face leans towards `face_azimuth`).
   std::vector<double> turns{0};
-  if (leaning) {
+  if (std::abs(lying.linear()(2, 2)) < 0.999) {
     const Eigen::Vector3d face_normal =
         lying.linear() * Eigen::Vector3d(0, 0, options.face == sim::Face::top ? 1 : -1);
     const double face_azimuth = std::atan2(face_normal.y(), face_normal.x()) / kDeg;
