@@ -635,8 +635,8 @@ struct Lie {
   std::string prefix;       // of the captures' files
   sim::Face face;           // the one that looks up
   Eigen::Isometry3d lying;  // on the floor (sim::upside_down, sim::tipped_over)
-  // Tipped, the part is registered for the overview only, one model: the fine search looks at
-  // a leaning part along its face's normal, where the models of the face lying flat fit.
+  // Tipped, the part is registered for the overview only: the fine search looks at a leaning
+  // part along its face's normal, where the models of the face lying flat fit.
   bool tipped = false;
 };
 
@@ -789,12 +789,13 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   cv::imwrite((captures / (prefix + "overview-left.png")).string(), overview_left);
   const Eigen::Isometry3d overview_flange = geometry::from_msg(overview.flange_pose);
   const auto first = add_overview(overview_left, overview_flange, options);
-  // Tipped, one model: each costs the detector ~13 ms per overview (a flat one ~7); a second
-  // from aside found 3 more hubs of 100 for 12 ms more per pick, over the 150 ms budget.
-  if (lie.tipped) return out;
-  auto low_contrast = options;
-  low_contrast.model.contrast = first.model.contrast * 0.6;
-  add_overview(overview_left, overview_flange, low_contrast);
+  // Tipped, no low-contrast model: each tipped one costs the detector ~13 ms per overview (a
+  // flat one ~7), and the one from aside finds more (3 hubs of 100).
+  if (!lie.tipped) {
+    auto low_contrast = options;
+    low_contrast.model.contrast = first.model.contrast * 0.6;
+    add_overview(overview_left, overview_flange, low_contrast);
+  }
   Eigen::Isometry3d aside = cell::overview_camera_pose(cell);
   aside.translation() += cell.bin.pose.linear() * Eigen::Vector3d(0.15, 0.1, 0);
   client.move(aside * flange_to_left, "an overview pose aside");

@@ -35,6 +35,7 @@ settings file (every key optional):
   search_radius_mm: 50       # the match is searched this far around the candidate hint
   max_tilt_deg: 30           # parts lying askew up to this much are followed
   min_score: 0.5             # of the fine model's match
+  threads: 2                 # of the matcher
   surface:                   # what the frame shows, for the planner's collision checks
     measure: true            # false: PoseEstimate.surface stays empty
     image_scale: 0.25        # of the images block-matched (0.25..1)
@@ -53,12 +54,14 @@ model explains it.
 pose_estimator::NodeSettings load_settings(const std::string& path) {
   pose_estimator::NodeSettings s;
   if (path.empty()) return s;
-  const auto top = config::load_file(path).as_map(
-      {"search_radius_mm", "max_tilt_deg", "min_score", "surface", "remembered_replies"});
+  const auto top = config::load_file(path).as_map({"search_radius_mm", "max_tilt_deg", "min_score",
+                                                   "threads", "surface", "remembered_replies"});
   s.search.search_radius =
       top.get("search_radius_mm", s.search.search_radius * 1e3, 1.0, 500.0) * 1e-3;
   s.search.max_tilt_deg = top.get("max_tilt_deg", s.search.max_tilt_deg, 0.0, 60.0);
   s.search.min_score = top.get("min_score", s.search.min_score, 0.1, 1.0);
+  s.search.threads =
+      static_cast<int>(top.get("threads", static_cast<std::int64_t>(s.search.threads), 1, 64));
   if (const auto v = top.optional("surface"))
     s.surface = pose::parse_surface_settings(*v, *s.surface);
   s.remembered_replies = static_cast<std::size_t>(

@@ -277,6 +277,7 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   left_search.max_tilt_deg = options_.max_tilt_deg;
   left_search.polarity = options_.polarity;
   left_search.num_matches = 1;
+  left_search.threads = options_.threads;
   // The hinted face's models first (half the search), the other face's only without a match;
   // without a hint all at once.
   std::array<const ModelGroup*, 2> groups = {&all_models_, nullptr};

@@ -6,6 +6,7 @@
 #include <numeric>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -188,7 +189,6 @@ struct detail::MatcherBuffers {
   std::vector<DirectionField> fields;
   std::vector<cv::Mat> gx, gy;  // raw gradients per level, for the refinement
   detail::GradientScratch gradient_scratch;
-  std::vector<Offset> offsets;
   std::vector<double> angles, scales;
   std::vector<Pose> peaks, candidates, tracked, refined;
   cv::Mat explained;  // edges explained by the matches kept so far
@@ -473,7 +473,7 @@ void best_in_window(const DirectionField& f, const std::vector<Offset>& offsets,
 // angles within one coarse step, then scales within one coarse step at the best angle.
 // Returns false when nothing there reaches the threshold.
 bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o, Pose& pose,
-           Buffers& b) {
+           const Buffers& b, std::vector<Offset>& offsets) {
   const ModelLevel& ml = model.levels[static_cast<std::size_t>(level)];
   const ModelLevel& coarser = model.levels[static_cast<std::size_t>(level + 1)];
   const DirectionField& f = b.fields[static_cast<std::size_t>(level)];
@@ -489,8 +489,8 @@ bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o
   Pose best = pose;
   best.score = -1;
   for (int ka = -k_angle; ka <= k_angle; ++ka) {
-    make_offsets(ml, pose.angle + ka * step, pose.scale, f, b.offsets);
-    best_in_window(f, b.offsets, window, pose.angle + ka * step, pose.scale, ignore, threshold,
+    make_offsets(ml, pose.angle + ka * step, pose.scale, f, offsets);
+    best_in_window(f, offsets, window, pose.angle + ka * step, pose.scale, ignore, threshold,
                    greediness, best);
   }
   if (o.scale_max > o.scale_min) {
@@ -502,8 +502,8 @@ bool track(const ShapeModel& model, int level, int reach, const SearchOptions& o
     for (int ks = -k_scale; ks <= k_scale; ++ks) {
       const double scale = std::clamp(at.scale + ks * scale_step, o.scale_min, o.scale_max);
       if (ks == 0 || scale == at.scale) continue;
-      make_offsets(ml, at.angle, scale, f, b.offsets);
-      best_in_window(f, b.offsets, around, at.angle, scale, ignore, threshold, greediness, best);
+      make_offsets(ml, at.angle, scale, f, offsets);
+      best_in_window(f, offsets, around, at.angle, scale, ignore, threshold, greediness, best);
     }
   }
   if (best.score < threshold) return false;
@@ -745,6 +745,28 @@ double narrow_half_width_px(const ModelLevel& level) {
   return extent;
 }
 
+// Runs body(i, worker) for every i in [0, n), spread over up to `threads` threads, each with
+// its own worker's buffers. Each i writes only its own result, so the outcome does not depend
+// on the number of threads.
+template <class Body>
+void for_each_parallel(int n, int threads, Buffers& b, const Body& body) {
+  threads = std::max(1, std::min(threads, n));
+  if (b.workers.size() < static_cast<std::size_t>(threads)) {
+    b.workers.resize(static_cast<std::size_t>(threads));
+  }
+  const auto run = [&](int t) {
+    for (int i = t; i < n; i += threads) body(i, b.workers[static_cast<std::size_t>(t)]);
+  };
+  if (threads == 1) {
+    run(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
+  run(0);
+  for (auto& th : pool) th.join();
+}
+
 // The angle as start + [0, 360): a match refined past the end of a partial range lies
 // outside it (and is dropped by the caller).
 double wrap_angle_deg(double angle_deg, const SearchOptions& o) {
@@ -771,26 +793,34 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   const auto budget = static_cast<std::size_t>(options.max_candidates);
   if (b.candidates.size() > budget) b.candidates.resize(budget);
 
+  // Each candidate is followed down the levels on its own (and in parallel).
+  std::vector<char> alive(b.candidates.size(), 0);
+  for_each_parallel(
+      static_cast<int>(b.candidates.size()), options.threads, b,
+      [&](int i, Buffers::Worker& worker) {
+        Pose& pose = b.candidates[static_cast<std::size_t>(i)];
+        const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
+        // The coarsest level localises least well, along an elongated part's axis worst (its
+        // ends decide there): the first step down looks four pixels around.
+        // Tilted, the rigid model fits coarse levels only: the least-squares fit takes over on
+        // the finest level of radius <= max_rigid_radius_px.
+        const int top = static_cast<int>(model.levels.size()) - 1;
+        int last = std::min(1, top);
+        if (options.max_tilt_deg > 0) {
+          while (last < top &&
+                 model.levels[static_cast<std::size_t>(last)].radius_px > max_rigid_radius_px)
+            ++last;
+        }
+        bool tracked = true;
+        for (int level = top - 1; level >= last && tracked; --level) {
+          tracked = track(model, level, level == top - 1 ? 4 : 1, options, pose, b, worker.offsets);
+        }
+        pose.level = last;
+        alive[static_cast<std::size_t>(i)] = tracked;
+      });
   b.tracked.clear();
-  for (Pose pose : b.candidates) {
-    const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
-    bool alive = true;
-    // The coarsest level localises least well, along an elongated part's axis worst (its
-    // ends decide there): the first step down looks four pixels around.
-    // Tilted, the rigid model fits coarse levels only: the least-squares fit takes over on the
-    // finest level of radius <= max_rigid_radius_px.
-    const int top = static_cast<int>(model.levels.size()) - 1;
-    int last = std::min(1, top);
-    if (options.max_tilt_deg > 0) {
-      while (last < top &&
-             model.levels[static_cast<std::size_t>(last)].radius_px > max_rigid_radius_px)
-        ++last;
-    }
-    for (int level = top - 1; level >= last && alive; --level) {
-      alive = track(model, level, level == top - 1 ? 4 : 1, options, pose, b);
-    }
-    pose.level = last;
-    if (alive) b.tracked.push_back(pose);
+  for (std::size_t i = 0; i < b.candidates.size(); ++i) {
+    if (alive[i]) b.tracked.push_back(b.candidates[i]);
   }
 
   // Several coarse candidates often converge on one part (at each angle of a symmetric one):
@@ -807,23 +837,30 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   }
 
   const bool ignore = options.polarity == Polarity::ignore;
+  std::vector<std::optional<Match>> refined(b.refined.size());
+  for_each_parallel(
+      static_cast<int>(b.refined.size()), options.threads, b, [&](int i, Buffers::Worker&) {
+        Pose pose = b.refined[static_cast<std::size_t>(i)];
+        const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
+        Match m;
+        if (!refine(model, pose.level, options, b, pose, m)) return;
+        pose.score =
+            fine_score(model.levels.front(), b.gx[0], b.gy[0], min_contrast_of(model, options),
+                       pose.x, pose.y, m.transform, ignore);
+        if (pose.score < options.min_score) return;
+        if (!roi.contains(cv::Point2d(pose.x, pose.y))) return;
+        m.x_px = pose.x;
+        m.y_px = pose.y;
+        m.angle_deg = wrap_angle_deg(pose.angle / deg, options);
+        if (m.angle_deg >= options.angle_start_deg + options.angle_extent_deg) return;
+        m.scale = pose.scale;
+        m.score = pose.score;
+        m.model_id = pose.model;
+        refined[static_cast<std::size_t>(i)] = m;
+      });
   std::vector<Match> found;
-  for (Pose pose : b.refined) {
-    const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
-    Match m;
-    if (!refine(model, pose.level, options, b, pose, m)) continue;
-    pose.score = fine_score(model.levels.front(), b.gx[0], b.gy[0], min_contrast_of(model, options),
-                            pose.x, pose.y, m.transform, ignore);
-    if (pose.score < options.min_score) continue;
-    if (!roi.contains(cv::Point2d(pose.x, pose.y))) continue;
-    m.x_px = pose.x;
-    m.y_px = pose.y;
-    m.angle_deg = wrap_angle_deg(pose.angle / deg, options);
-    if (m.angle_deg >= options.angle_start_deg + options.angle_extent_deg) continue;
-    m.scale = pose.scale;
-    m.score = pose.score;
-    m.model_id = pose.model;
-    found.push_back(m);
+  for (const auto& m : refined) {
+    if (m) found.push_back(*m);
   }
   std::sort(found.begin(), found.end(),
             [](const Match& a, const Match& c) { return a.score > c.score; });

@@ -174,7 +174,7 @@ TEST(CellPrepare, CalibratesAndRegistersTheSimulatedCellCloseToItsTrueRig) {
       EXPECT_EQ(pose::model_face(m), sim::Face::bottom) << m.file;
     }
   }
-  EXPECT_EQ(tipped, 1);
+  EXPECT_EQ(tipped, 2);  // from above and from aside
   for (const auto& m : registration.fine_models) {
     EXPECT_LT(sim::lean_from_flat(*m.part_in_camera) * kDeg, 10) << m.file;
   }

@@ -121,6 +121,7 @@ struct FineSearchOptions {
   // from the left match's depth), so a lower score is safe.
   double right_min_score = 0.35;
   int refinement_passes = 2;  // ellipse fits predicted from the pose after the first one
+  int threads = 2;            // of the matcher (vision::SearchOptions::threads)
   vision::CircleFeatureOptions circle;
   vision::ObjectFrameOptions frame;
 };
