@@ -50,3 +50,8 @@ grasps:
   # part's z, which then points down).
   - {id: bore_inside_upside_down, position_mm: [0, 0, 10], rpy_deg: [0, 0, 0], opening_mm: 50,
      symmetry: {rotational: 5}}
+  # Tipped onto its rim (leaning on a neighbour or a wall), the hub is gripped by its
+  # flange from above: jaws across the flange's thickness (tool y along the part's z), 10 mm
+  # in from its edge, the approach towards the axis (tool z = -x), anywhere round the rim.
+  - {id: flange_rim, position_mm: [55, 0, 6], rpy_deg: [90, 0, -90], opening_mm: 30,
+     symmetry: {rotational: 24}}

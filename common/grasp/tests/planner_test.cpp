@@ -7,8 +7,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <initializer_list>
 #include <numbers>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "binpick/cell/cell_config.hpp"
@@ -76,6 +78,15 @@ class PlannerTest : public ::testing::Test {
   const sim::Bin& bin() const { return cell_->bin; }
   Planner planner(const PlannerConfig& config = {}) const {
     return Planner(bin(), {*hub_, *rod_, *disc_}, config);
+  }
+  // A planner for the hub taught without the named grasps.
+  Planner hub_planner_without(std::initializer_list<std::string_view> grasps) const {
+    sim::PartModel hub = **hub_;
+    std::erase_if(hub.part.grasps, [&](const sim::Grasp& g) {
+      return std::find(grasps.begin(), grasps.end(), g.id) != grasps.end();
+    });
+    EXPECT_EQ(hub.part.grasps.size(), (*hub_)->part.grasps.size() - grasps.size());
+    return Planner(bin(), {std::make_shared<const sim::PartModel>(std::move(hub))});
   }
   // A pose given in the bin frame, on the wire.
   msg::Pose in_bin(const Eigen::Isometry3d& pose) const {
@@ -264,14 +275,23 @@ TEST_F(PlannerTest, HubNearTheWallTiltedAwayKeepsTheTaughtApproach) {
   EXPECT_FALSE(monitor_contact(plan, r)) << *monitor_contact(plan, r);
 }
 
-TEST_F(PlannerTest, HubStandingSteeplyAtTheWallIsRefusedOnEdge) {
+TEST_F(PlannerTest, HubStandingSteeplyAtTheWallIsTakenByItsFlangesRim) {
   const double tilt = 55 * deg;
   const double lift = 0.065 * std::sin(tilt);
   const double reach = 0.065 * std::cos(tilt) + 0.012 * std::sin(tilt);
   Request r;
   r.part = "wheel_hub";
   r.pose = in_bin(at(0.25 - reach - 0.002, 0, lift) * ry(tilt));
-  const Plan plan = planner().plan(r);
+  // Along its axis the gripper would lean over the wall: the flange's top edge is gripped from
+  // above instead, the approach 90 - 55 degrees from straight down, leaning away from the wall.
+  const Plan rim = planner().plan(r);
+  ASSERT_TRUE(rim.ok()) << rim.reason;
+  EXPECT_EQ((*hub_)->part.grasps[static_cast<std::size_t>(rim.grasp)].id, "flange_rim");
+  EXPECT_NEAR(rim.criteria.tilt / deg, 35, 0.5);
+  EXPECT_FALSE(monitor_contact(rim, r)) << *monitor_contact(rim, r);
+
+  // Taught without it, the border rule refuses the part on edge.
+  const Plan plan = hub_planner_without({"flange_rim"}).plan(r);
   ASSERT_FALSE(plan.ok());
   EXPECT_EQ(plan.refusal, Refusal::on_edge) << plan.reason;
   EXPECT_EQ(plan.reason.rfind("on_edge: ", 0), 0u) << plan.reason;
@@ -320,11 +340,8 @@ TEST_F(PlannerTest, UpsideDownHubIsTakenInsideTheBoreFromItsBottomFace) {
 
 // A part without a grasp taught for its underside (here the hub without its bottom-face one).
 TEST_F(PlannerTest, UpsideDownPartWithoutAnUndersideGraspIsRefusedAsFlipped) {
-  sim::PartModel top_only = **hub_;
-  std::erase_if(top_only.part.grasps,
-                [](const sim::Grasp& g) { return g.id == "bore_inside_upside_down"; });
-  ASSERT_EQ(top_only.part.grasps.size(), (*hub_)->part.grasps.size() - 1);
-  const Planner p(bin(), {std::make_shared<const sim::PartModel>(top_only)});
+  // Only the grasps from above its top face.
+  const Planner p = hub_planner_without({"bore_inside_upside_down", "flange_rim"});
   Request r;
   r.part = "wheel_hub";
   r.pose = in_bin(at(0, 0, 0.047) * rx(pi));  // hub's top face on the floor
@@ -412,7 +429,8 @@ TEST_F(PlannerTest, MeasuredSurfaceOverThePartIsRefusedButItsOwnIsNot) {
 
 // A hub tipped onto its rim (sim::tipped_over) shows its bottom face 49 degrees askew; its
 // measured surface comes out up to ~15 mm high in front of the face at the bore's rim, where
-// the jaws go in: those points are its own. A face 25 mm over it is something else.
+// the jaws go in (taken inside the bore, not by the flange's rim): those points are its own.
+// A face 25 mm over it is something else.
 TEST_F(PlannerTest, SurfaceJustOverATippedHubsFaceIsItsOwn) {
   const sim::PartModel& hub = **hub_;
   const Eigen::Isometry3d part = at(0.02, -0.01, 0) * rz(30 * deg) * sim::tipped_over(hub.mesh);
@@ -432,12 +450,13 @@ TEST_F(PlannerTest, SurfaceJustOverATippedHubsFaceIsItsOwn) {
     return points;
   };
   r.surface = face_ring(0.012);
-  const Plan plan = planner().plan(r);
+  const Planner p = hub_planner_without({"flange_rim"});
+  const Plan plan = p.plan(r);
   ASSERT_TRUE(plan.ok()) << plan.reason;
   EXPECT_EQ(hub.part.grasps[static_cast<std::size_t>(plan.grasp)].id, "bore_inside_upside_down");
   EXPECT_NEAR(plan.criteria.tilt / deg, 49.4, 0.5);
   r.surface = face_ring(0.025);
-  const Plan covered = planner().plan(r);
+  const Plan covered = p.plan(r);
   ASSERT_FALSE(covered.ok());
   EXPECT_EQ(covered.refusal, Refusal::collision_surface) << covered.reason;
 }

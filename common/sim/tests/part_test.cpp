@@ -198,7 +198,7 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
 
   EXPECT_NEAR(hub.mass.mass, 7850 * wheel_hub_mm3() * 1e-9, 0.005 * hub.mass.mass);
   EXPECT_NEAR(hub.mass.centre_of_mass.head<2>().norm(), 0, 1e-6);
-  ASSERT_EQ(hub.part.grasps.size(), 3u);
+  ASSERT_EQ(hub.part.grasps.size(), 4u);
   EXPECT_EQ(hub.part.grasps[0].rotational_symmetry, 5);
   EXPECT_DOUBLE_EQ(hub.part.grasps[0].opening, 80 * mm);
   EXPECT_TRUE(hub.part.grasps[0].pose.translation().isApprox(Eigen::Vector3d(0, 0, 32 * mm)));
@@ -209,6 +209,14 @@ TEST(Part, WheelHubFeaturesAreTheBoreAndBoltHolesOnTheirFaces) {
   EXPECT_EQ(hub.part.grasps[2].id, "bore_inside_upside_down");
   EXPECT_TRUE(hub.part.grasps[2].pose.isApprox(
       Eigen::Isometry3d(Eigen::Translation3d(0, 0, 10 * mm)), 1e-12));
+  // Tipped onto its rim: jaws across the flange (tool y along the part's z) 10 mm in from its
+  // edge, approaching the axis, at 24 places round the rim.
+  const sim::Grasp& rim = hub.part.grasps[3];
+  EXPECT_EQ(rim.id, "flange_rim");
+  EXPECT_EQ(rim.rotational_symmetry, 24);
+  EXPECT_TRUE(rim.pose.translation().isApprox(Eigen::Vector3d(55, 0, 6) * mm, 1e-12));
+  EXPECT_TRUE((rim.pose.linear() * Eigen::Vector3d::UnitZ()).isApprox(-Eigen::Vector3d::UnitX()));
+  EXPECT_TRUE((rim.pose.linear() * Eigen::Vector3d::UnitY()).isApprox(Eigen::Vector3d::UnitZ()));
   // The taught face is the flange's top, where the hole circle is.
   EXPECT_TRUE(sim::taught_face_centre(hub.part).isApprox(Eigen::Vector3d(0, 0, 12 * mm), 1e-12));
   EXPECT_NEAR(sim::taught_face_radius(hub.part), (50 + 6.5) * mm, 1e-12);

@@ -66,7 +66,7 @@ TEST(TaughtModel, TheRegisteredGraspInThePartFrameReplacesThePartFilesGrasps) {
   use_source_config();
   const auto file =
       sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml")));
-  ASSERT_EQ(file.part.grasps.size(), 3u);
+  ASSERT_EQ(file.part.grasps.size(), 4u);
   const auto model = grasp_planner::taught_model(file, hub_registration(), "reg.yaml");
   ASSERT_EQ(model.part.grasps.size(), 1u);
   const auto& g = model.part.grasps[0];
@@ -191,6 +191,25 @@ TEST(RoughNeighbours, ARodLiesWithItsFacesCentreWhereItsCandidateIs) {
   }
 }
 
+// What a camera above could measure of a part: points about 4 mm apart on its faces that look
+// up, in the base frame.
+void add_upward_surface(const sim::Mesh& mesh, const Eigen::Isometry3d& pose,
+                        std::vector<Eigen::Vector3d>& out) {
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = pose * mesh.vertices[static_cast<std::size_t>(t[0])];
+    const Eigen::Vector3d b = pose * mesh.vertices[static_cast<std::size_t>(t[1])];
+    const Eigen::Vector3d c = pose * mesh.vertices[static_cast<std::size_t>(t[2])];
+    if ((b - a).cross(c - a).z() <= 0) continue;
+    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    const int n = std::max(1, static_cast<int>(std::ceil(longest / 0.004)));
+    for (int i = 0; i <= n; ++i) {
+      for (int j = 0; i + j <= n; ++j) {
+        out.push_back(a + (b - a) * i / n + (c - a) * j / n);
+      }
+    }
+  }
+}
+
 // What rough neighbours cost: settled piles of 20 hubs (the sim's Bullet), every part planned
 // at its true pose with the other parts (a) at their true poses, (b) as an overview's candidates
 // would put them: lying flat, the heading within 3 degrees, the position within 5 mm sideways
@@ -206,7 +225,14 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
   const double face_z = sim::taught_face_centre(hub->part).z();
   const std::vector<grasp_planner::RegisteredPart> parts{
       {hub, Eigen::Isometry3d::Identity(), sim::taught_face_centre(hub->part)}};
-  const grasp::Planner planner(cell.bin, {hub});
+  // The grasps from above the part: rough neighbours lie flat, which is what those grasps
+  // pass over. The flange's rim grasp reaches in beside a part on its edge, where the
+  // neighbours lean too; the measured surface keeps it off them (the last tally).
+  sim::PartModel from_above = *hub;
+  std::erase_if(from_above.part.grasps, [](const sim::Grasp& g) { return g.id == "flange_rim"; });
+  ASSERT_EQ(from_above.part.grasps.size(), hub->part.grasps.size() - 1);
+  const grasp::Planner planner(cell.bin, {std::make_shared<const sim::PartModel>(from_above)});
+  const grasp::Planner every_grasp(cell.bin, {hub});
   const auto overview = cell::overview_camera_pose(cell);
   sim::Random random(7);
   struct Count {
@@ -214,7 +240,7 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
     int lost = 0;    // refused with these neighbours, planned with the true ones
     int unsafe = 0;  // planned with these, while the true neighbours refuse every grasp
   };
-  Count exact_count, height_known, depth_rough, none;
+  Count exact_count, height_known, depth_rough, none, with_surface;
   int parts_planned = 0;
   for (const std::uint64_t seed : {3u, 4u}) {
     sim::PileOptions options;
@@ -276,6 +302,27 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
       tally(height_known, rough(at_height), "rough neighbours at their height");
       tally(depth_rough, rough(at_depth), "rough neighbours at a rough depth");
       tally(none, {}, "no neighbours");
+      // Every grasp, rough neighbours and the surface of the others' faces that look up.
+      r.others.clear();
+      for (const auto& other : pile.parts) {
+        if (other.id != target.id)
+          r.others.push_back({other.id, "wheel_hub", geometry::to_msg(other.pose)});
+      }
+      const bool exact_any = every_grasp.plan(r).ok();
+      r.others = rough(at_height);
+      r.surface.clear();
+      for (const auto& other : pile.parts) {
+        if (other.id != target.id) add_upward_surface(hub->mesh, other.pose, r.surface);
+      }
+      const grasp::Plan seen = every_grasp.plan(r);
+      with_surface.refused += !seen.ok();
+      with_surface.lost += exact_any && !seen.ok();
+      with_surface.unsafe += !exact_any && seen.ok();
+      if (!exact_any && seen.ok()) {
+        std::printf("  with the surface unsafe: target %d: plans %s\n", target.id,
+                    seen.reason.c_str());
+      }
+      r.surface.clear();
       ++parts_planned;
     }
   }
@@ -284,7 +331,8 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
   for (const auto& [count, what] :
        {std::pair{height_known, "with neighbours rough at their height"},
         std::pair{depth_rough, "with neighbours rough at a rough depth"},
-        std::pair{none, "with no neighbours"}}) {
+        std::pair{none, "with no neighbours"},
+        std::pair{with_surface, "with every grasp, rough neighbours and their surface"}}) {
     std::printf(
         "  %d %s (%d planned only with the true ones, %d planned that the "
         "true ones refuse)\n",
@@ -297,6 +345,7 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
   EXPECT_LE(depth_rough.lost, parts_planned / 6);
   EXPECT_EQ(height_known.unsafe, 0);
   EXPECT_EQ(depth_rough.unsafe, 0);
+  EXPECT_EQ(with_surface.unsafe, 0);
 }
 
 // Grasp planner nodes (grasp-planner-1, -2, ... with these settings) on their own domain with
