@@ -630,20 +630,24 @@ struct FaceRegistration {
 
 // How the reference part lies in one of binpick-sim's reference scenes.
 struct Lie {
-  std::string scene;        // binpick-sim --scene
-  std::string words;        // " upside down": after the part's name in messages
-  std::string prefix;       // of the captures' files
-  sim::Face face;           // the one that looks up
-  Eigen::Isometry3d lying;  // on the floor (sim::upside_down, sim::tipped_over)
+  std::string scene;                       // binpick-sim --scene
+  std::vector<std::string> scene_options;  // binpick-sim's after --scene and --part
+  std::string words;                       // " upside down": after the part's name in messages
+  std::string prefix;                      // of the captures' files
+  sim::Face face;                          // the one that looks up
+  Eigen::Isometry3d lying;                 // on the floor (sim::upside_down, sim::tipped_over)
   // Tipped, the part is registered for the overview only: the fine search looks at a leaning
   // part along its face's normal, where the models of the face lying flat fit.
   bool tipped = false;
+  // Also an overview model from aside (the overview sees parts all over the bin): each model
+  // of a leaning face costs the detector ~13 ms per overview, a flat one ~7.
+  bool aside = true;
 };
 
 Lie flat_lie(const sim::PartModel& part, sim::Face face) {
-  if (face == sim::Face::top) return {"reference", "", "", face, Eigen::Isometry3d::Identity()};
-  return {"reference-upside-down", " upside down", "upside-down-", face,
-          sim::upside_down(part.mesh)};
+  if (face == sim::Face::top) return {"reference", {}, "", "", face, Eigen::Isometry3d::Identity()};
+  return {"reference-upside-down", {},   " upside down",
+          "upside-down-",          face, sim::upside_down(part.mesh)};
 }
 
 // Registers the face of the part that looks up in binpick-sim's reference scene `lie.scene`:
@@ -665,10 +669,12 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   const Eigen::Isometry3d flange_to_left = rig.left_in_flange.inverse();
   const double height = sim::top_height(part.mesh);
 
-  std::cout << "registration of " << name << lie.words << ": binpick-sim --scene " << lie.scene
-            << " --part " << name << std::endl;
-  const Scene scene(client, o, work_dir / (lie.scene + "-" + name),
-                    {"--scene", lie.scene, "--part", name});
+  std::vector<std::string> scene_args = {"--scene", lie.scene, "--part", name};
+  scene_args.insert(scene_args.end(), lie.scene_options.begin(), lie.scene_options.end());
+  std::cout << "registration of " << name << lie.words << ": binpick-sim";
+  for (const auto& a : scene_args) std::cout << " " << a;
+  std::cout << std::endl;
+  const Scene scene(client, o, work_dir / (prefix + lie.scene + "-" + name), scene_args);
 
   // The overview, through the calibrated hand-eye transform; at the base exposure, which
   // finds the part's outline well enough.
@@ -789,13 +795,13 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
   cv::imwrite((captures / (prefix + "overview-left.png")).string(), overview_left);
   const Eigen::Isometry3d overview_flange = geometry::from_msg(overview.flange_pose);
   const auto first = add_overview(overview_left, overview_flange, options);
-  // Tipped, no low-contrast model: each tipped one costs the detector ~13 ms per overview (a
-  // flat one ~7), and the one from aside finds more (3 hubs of 100).
+  // Tipped, no low-contrast model: the one from aside finds more (3 hubs of 100).
   if (!lie.tipped) {
     auto low_contrast = options;
     low_contrast.model.contrast = first.model.contrast * 0.6;
     add_overview(overview_left, overview_flange, low_contrast);
   }
+  if (!lie.aside) return out;
   Eigen::Isometry3d aside = cell::overview_camera_pose(cell);
   aside.translation() += cell.bin.pose.linear() * Eigen::Vector3d(0.15, 0.1, 0);
   client.move(aside * flange_to_left, "an overview pose aside");
@@ -809,8 +815,9 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
 // Parts lean on their rim against a wall or a neighbour in a pile (a hub, 49 degrees from
 // upside down), where the models of the face lying flat do not find them: overview models of
 // the part tipped over (sim::tipped_over), its bottom face up, when it leans 20-70 degrees
-// that way. A part that does not tip, or whose tipped registration fails, is reported so and
-// keeps its flat models.
+// that way; and propped steeper, half way from there to standing on its rim (a hub at 70
+// degrees, as they lean on a neighbour; sim::propped_on_rim). A part that does not tip, or a
+// lean whose registration fails, is reported so; the part keeps its other models.
 json register_tipped(CellClient& client, const cell::CellConfig& cell, const Options& o,
                      const cell::CellData& data, const std::filesystem::path& work_dir,
                      const geometry::StereoRig& rig, const sim::PartModel& part, double exposure,
@@ -819,27 +826,44 @@ json register_tipped(CellClient& client, const cell::CellConfig& cell, const Opt
   try {
     lying = sim::tipped_over(part.mesh);
   } catch (const std::invalid_argument& e) {
-    return {{"skipped", e.what()}};
+    return {{{"skipped", e.what()}}};
   }
-  const double lean_deg = sim::lean_from_flat(lying) / kDeg;
-  if (lean_deg < 20 || lean_deg > 70) {
-    return {{"skipped", "tipped over it leans " + std::to_string(lean_deg) +
-                            " deg, not 20-70: its flat models serve"}};
+  const double natural = sim::lean_from_flat(lying);
+  if (natural < 20 * kDeg || natural > 70 * kDeg) {
+    return {{{"skipped", "tipped over it leans " + std::to_string(natural / kDeg) +
+                             " deg, not 20-70: its flat models serve"}}};
   }
-  const Lie lie{"reference-tipped", " tipped over", "tipped-", sim::Face::bottom, lying, true};
-  try {
-    const auto tipped =
-        register_face(client, cell, o, data, work_dir, rig, part, lie, exposure, registration);
-    return {{"pose", pose_json(tipped.fine.reference_pose)},
-            {"lean_deg",
-             sim::lean_from_flat(cell.bin.pose.inverse() * tipped.fine.reference_pose) / kDeg},
-            {"features_used", tipped.fine.object.features_used},
-            {"reprojection_rms_px", tipped.fine.object.rms_reprojection_px},
-            {"overview_models", tipped.overview_files}};
-  } catch (const PrepareError& e) {
-    std::cout << "  not registered tipped over: " << e.what() << std::endl;
-    return {{"skipped", e.what()}};
+  const double steep = (natural + std::numbers::pi / 2) / 2;
+  std::ostringstream steep_deg;
+  steep_deg << std::fixed << std::setprecision(1) << steep / kDeg;
+  const Lie lies[] = {
+      {"reference-tipped", {}, " tipped over", "tipped-", sim::Face::bottom, lying, true},
+      {"reference-tipped",
+       {"--lean-deg", steep_deg.str()},
+       " propped at " + steep_deg.str() + " deg",
+       "propped-",
+       sim::Face::bottom,
+       sim::propped_on_rim(part.mesh, std::stod(steep_deg.str()) * kDeg),
+       true,
+       false}};
+  json out = json::array();
+  for (const Lie& lie : lies) {
+    try {
+      const auto tipped =
+          register_face(client, cell, o, data, work_dir, rig, part, lie, exposure, registration);
+      out.push_back(
+          {{"pose", pose_json(tipped.fine.reference_pose)},
+           {"lean_deg",
+            sim::lean_from_flat(cell.bin.pose.inverse() * tipped.fine.reference_pose) / kDeg},
+           {"features_used", tipped.fine.object.features_used},
+           {"reprojection_rms_px", tipped.fine.object.rms_reprojection_px},
+           {"overview_models", tipped.overview_files}});
+    } catch (const PrepareError& e) {
+      std::cout << "  not registered" << lie.words << ": " << e.what() << std::endl;
+      out.push_back({{"skipped", e.what()}});
+    }
   }
+  return out;
 }
 
 // The part's registration: its top face lying as taught (the reference pose, the exposure),

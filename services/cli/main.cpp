@@ -70,9 +70,10 @@ verbs:
                     and taught grasps, and, for a part whose file declares bottom-face
                     features (the hub, the brake disc), the part turned over: models of
                     that face, which the piles show as often, and tipped over onto its rim
-                    (as parts lean on a wall or a neighbour): overview models of that face
-                    leaning, its pose measured in a view along its normal; writes them to the
-                    cell data folder (never reads the simulation's truth)
+                    (as parts lean on a wall or a neighbour), once lying so and once propped
+                    steeper: overview models of that face leaning, its pose measured in a
+                    view along its normal; writes them to the cell data folder (never reads
+                    the simulation's truth)
 
   cell run          the whole cell, every service its own supervised process (and binpick-sim
                     when the cell's controller is the sim): empties the bin, prints a line

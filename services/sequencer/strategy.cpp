@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <sstream>
 
 #include "binpick/geometry/pose.hpp"
@@ -15,6 +16,8 @@ constexpr double kRetryDelay = 0.5;
 // From a restarted peer's "ready" to the courtesy resend [s]: time for its readers to match.
 constexpr double kPeerSettleTime = 0.3;
 constexpr int kCourtesyResends = 3;  // at 0.3, 0.9 and 2.1 s
+// Candidates of two looks this near (m, across the base's x-y) are one part.
+constexpr double kSamePart = 0.03;
 // How high `p` stands above the bin floor, if more than `min_height` and `wall_margin` inside
 // the walls.
 std::optional<double> standing_height(const msg::Vector3& p, const sim::Bin& bin, double min_height,
@@ -108,6 +111,21 @@ Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& t
   return turned(centre, distance, tilt) * Eigen::Translation3d(-geometry.rig_centre_in_camera);
 }
 
+bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
+                         const Eigen::Vector3d& eye, double clearance) {
+  const Eigen::Isometry3d to_bin = bin.pose.inverse();
+  const Eigen::Vector3d a = to_bin * target, d = to_bin * eye - a;
+  // Where the line of sight leaves the bin's inside (x, y), as a fraction of the way.
+  double leaves = 1;
+  const double half[2] = {bin.inner_size_x / 2, bin.inner_size_y / 2};
+  for (int i = 0; i < 2; ++i) {
+    if (std::abs(d[i]) > 1e-12) {
+      leaves = std::min(leaves, ((d[i] > 0 ? half[i] : -half[i]) - a[i]) / d[i]);
+    }
+  }
+  return leaves >= 1 || a.z() + std::max(0.0, leaves) * d.z() >= bin.wall_height + clearance;
+}
+
 Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Eigen::Vector3d& face_normal,
                               double max_tilt) {
@@ -119,10 +137,19 @@ Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& t
   if (turn.norm() < 1e-9 || axis.dot(towards) <= 0) {
     return fine_camera(geometry, target, distance, nullptr);
   }
-  const double angle = std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt);
-  const Eigen::Matrix3d axes = Eigen::AngleAxisd(angle, turn.normalized()) * down;
-  return rig_centre_view(axes, target, distance) *
-         Eigen::Translation3d(-geometry.rig_centre_in_camera);
+  // Turned back towards straight down in steps while a wall stands in the line of sight
+  // (a face leaning towards a near wall), which also keeps the robot inside the bin's space.
+  constexpr double step = 5 * std::numbers::pi / 180;
+  constexpr double wall_clearance = 0.05;  // [m]: the part's far side is seen over it too
+  for (double angle = std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt); angle > 0;
+       angle -= step) {
+    const Eigen::Matrix3d axes = Eigen::AngleAxisd(angle, turn.normalized()) * down;
+    const Eigen::Isometry3d centre = rig_centre_view(axes, target, distance);
+    if (sees_over_the_walls(geometry.bin, target, centre.translation(), wall_clearance)) {
+      return centre * Eigen::Translation3d(-geometry.rig_centre_in_camera);
+    }
+  }
+  return fine_camera(geometry, target, distance, nullptr);
 }
 
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt) {
@@ -358,6 +385,7 @@ void Strategy::recover(Output& out, const PickEntry& open, Now now) {
   pick_->candidate.part = open.record.part;
   // The pile may have changed while the sequencer was away: candidates come from a new look.
   touched_ = true;
+  refused_untouched_.clear();
   const auto& s = open.state;
   event(out, "recover", "pick " + std::to_string(open.pick_id) + " was at " + s);
   const bool in_motion =
@@ -617,14 +645,28 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
     return out;
   }
   failed_overviews_ = 0;
-  if (c.items.empty()) {
-    event(out, "candidates", "none", overview_id_);
+  // A part whose grasps touched the surface measured around it is not tried again in the same
+  // pile: a tilted look measures less of its neighbours than the straight overview did. (A
+  // part refused for a rough neighbour is: the look places the neighbours anew.)
+  candidates_.clear();
+  for (const auto& k : c.items) {
+    const bool refused = std::any_of(
+        refused_untouched_.begin(), refused_untouched_.end(), [&](const msg::Vector3& r) {
+          return std::hypot(k.position.x - r.x, k.position.y - r.y) < kSamePart;
+        });
+    if (!refused) candidates_.push_back(k);
+  }
+  if (candidates_.empty()) {
+    event(out, "candidates",
+          c.items.empty()
+              ? "none"
+              : std::to_string(c.items.size()) + " found, each refused before in this pile",
+          overview_id_);
     unseen_ = standing_on_floor(c.surface, geometry_.bin);
     if (look_again(out, now)) return out;
     end_unseen(out, now, unseen_);
     return out;
   }
-  candidates_ = c.items;
   std::stable_sort(candidates_.begin(), candidates_.end(),
                    [](const auto& a, const auto& b) { return a.score > b.score; });
   if (settings_.priority == Priority::height) {
@@ -888,7 +930,10 @@ void Strategy::send_segment(Output& out, std::size_t index, const std::string& s
   c.kind = msg::RobotCommandKind::move;
   c.waypoints = p.entry.segments[index].waypoints;
   p.entry.segment = index;
-  if (state != "retreat") touched_ = touched_ || state == "grasp";
+  if (state == "grasp") {
+    touched_ = true;
+    refused_untouched_.clear();
+  }
   journal(out, state, c.header.request_id);
   set_status("pick " + std::to_string(p.entry.pick_id) + ": " + state);
   event(out, state, "", c.header.request_id);
@@ -989,6 +1034,9 @@ void Strategy::close_pick(Output& out, msg::Status status, const std::string& re
   journal(out, "closed", 0);
   out.records.push_back(p.entry.record);
   if (status != msg::Status::ok) ++refusals_[reason_name(reason)];
+  if (reason_name(reason) == "collision_surface") {
+    refused_untouched_.push_back(p.candidate.position);
+  }
   event(out, status == msg::Status::ok ? "pick_done" : "pick_failed",
         reason.empty() ? "placed" : reason);
   pick_.reset();

@@ -108,9 +108,14 @@ double fine_distance_of(const Geometry& geometry, const std::string& part);
 // its own axis through the target (null: none).
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Tilt* tilt);
+// Whether the line of sight from `target` (inside the bin) to `eye` passes over the bin's walls
+// with `clearance` [m] to spare, or stays inside them.
+bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
+                         const Eigen::Vector3d& eye, double clearance);
 // The fine-search left camera seeing `target` along its face's outward normal `face_normal`
 // (base frame, unit): fine_camera's straight view turned towards it about the target, by at
-// most `max_tilt` [rad] (the rest is left to the fine search's affine fit).
+// most `max_tilt` [rad] (the rest is left to the fine search's affine fit), and less where a
+// wall would stand between (sees_over_the_walls, 50 mm to spare).
 Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Eigen::Vector3d& face_normal, double max_tilt);
 // The overview camera turned by `tilt` about its own axis through the point overview_distance
@@ -269,6 +274,9 @@ class Strategy {
   std::vector<msg::Candidate> candidates_;
   std::size_t next_candidate_ = 0;
   bool touched_ = false;  // a grasp touched the pile since the overview
+  // Where the candidates lay whose grasps touched the measured surface since a grasp last
+  // touched the pile: in the same pile a tilted look's candidate there is the same part.
+  std::vector<msg::Vector3> refused_untouched_;
   bool picked_since_overview_ = false;
   int failed_overviews_ = 0;
   int fruitless_overviews_ = 0;

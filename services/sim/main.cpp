@@ -55,6 +55,9 @@ options (each overrides the settings file):
                         reference-tipped  turned over and tipped onto its rim, as parts lean
                                      on a wall or a neighbour (sim::tipped_over: a hub 49 deg
                                      from upside down, on its flange's rim and its hub's end)
+  --lean-deg D        reference-tipped: leaning D degrees (0..90) instead, propped on its
+                      rim's lowest point (sim::propped_on_rim), as parts lean steeper on a
+                      neighbour; what holds it there is not modelled
                       still scenes (calibration, reference*) have no physics: a released
                       part leaves the world
   --target COLSxROWS  the calibration target's inner corners (default 11x8; COLS != ROWS)
@@ -104,6 +107,7 @@ struct Settings {
   int target_cols = 11;
   int target_rows = 8;
   double target_square = 0.012;  // m
+  std::optional<double> lean;    // rad, reference-tipped propped
   binpick::sim::ControllerConfig controller;
   binpick::sim::ServerConfig server;
   binpick::sim::WorldConfig world;
@@ -232,6 +236,8 @@ Settings parse(const std::vector<std::string>& args) {
         reader.fail("--target: " + v + ": a board with as many rows as columns has no unique " +
                     "orientation");
       }
+    } else if (reader.is("--lean-deg")) {
+      s.lean = reader.number(0, 90) * std::numbers::pi / 180;
     } else if (reader.is("--target-square")) {
       s.target_square = reader.number(1, 200) * 1e-3;
     } else if (reader.is("--part")) {
@@ -260,6 +266,9 @@ Settings parse(const std::vector<std::string>& args) {
   }
   binpick::log::set_level(level);
   if (const auto problem = binpick::sim::check(s.controller)) usage_error(*problem);
+  if (s.lean && s.scene != Scene::reference_tipped) {
+    usage_error("--lean-deg: only with --scene reference-tipped");
+  }
   return s;
 }
 
@@ -321,11 +330,11 @@ int main(int argc, char** argv) {
       case Scene::reference:
       case Scene::reference_upside_down:
       case Scene::reference_tipped: {
-        const Eigen::Isometry3d lying = settings.scene == Scene::reference
-                                            ? Eigen::Isometry3d::Identity()
-                                        : settings.scene == Scene::reference_upside_down
-                                            ? binpick::sim::upside_down(model.mesh)
-                                            : binpick::sim::tipped_over(model.mesh);
+        const Eigen::Isometry3d lying =
+            settings.scene == Scene::reference               ? Eigen::Isometry3d::Identity()
+            : settings.scene == Scene::reference_upside_down ? binpick::sim::upside_down(model.mesh)
+            : settings.lean ? binpick::sim::propped_on_rim(model.mesh, *settings.lean)
+                            : binpick::sim::tipped_over(model.mesh);
         world.emplace(std::move(model), cell.bin,
                       std::vector{binpick::sim::place_reference_part(cell.bin, seed, lying)},
                       std::nullopt, settings.world);

@@ -304,6 +304,18 @@ Eigen::Isometry3d tipped_over(const Mesh& mesh) {
   return pose;
 }
 
+Eigen::Isometry3d propped_on_rim(const Mesh& mesh, double lean) {
+  if (!(lean >= 0 && lean <= std::numbers::pi / 2)) {
+    throw std::invalid_argument("propped_on_rim: lean " + std::to_string(lean) +
+                                " rad, expected 0..pi/2");
+  }
+  Eigen::Isometry3d pose(Eigen::AngleAxisd(lean, Eigen::Vector3d::UnitY()) * turned_over_about_x());
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& v : mesh.vertices) lowest = std::min(lowest, (pose * v).z());
+  pose.translation().z() = -lowest;
+  return pose;
+}
+
 double lean_from_flat(const Eigen::Isometry3d& pose_on_floor) {
   return std::acos(std::min(1.0, std::abs(pose_on_floor.linear()(2, 2))));
 }

@@ -257,6 +257,29 @@ TEST(Part, AHubTippedOverLiesOnItsFlangesRimAndItsHubsEnd) {
   EXPECT_NEAR(lean_from_flat(Eigen::Isometry3d(turned_over_about_x())), 0, 1e-12);
 }
 
+TEST(Part, AHubProppedSteeperStandsOnItsFlangesRimAlone) {
+  const PartModel hub = make_part_model(load_part(part_path("wheel_hub")));
+  const Eigen::Isometry3d tipped = tipped_over(hub.mesh);
+  // At tipped_over's own lean, the same pose.
+  const Eigen::Isometry3d same = propped_on_rim(hub.mesh, lean_from_flat(tipped));
+  EXPECT_LT((same.matrix() - tipped.matrix()).norm(), 1e-9);
+  // Steeper, on its flange's rim only: the lowest point 65 mm out from the axis.
+  const double lean = 70 * pi / 180;
+  const Eigen::Isometry3d propped = propped_on_rim(hub.mesh, lean);
+  EXPECT_NEAR(lean_from_flat(propped), lean, 1e-12);
+  EXPECT_LT(propped.linear()(2, 2), 0);
+  double lowest = 1;
+  const auto touching = on_floor(hub.mesh, propped, lowest);
+  EXPECT_NEAR(lowest, 0, 1e-12);
+  for (const auto& p : touching) {
+    const Eigen::Vector3d in_part = propped.inverse() * p;
+    EXPECT_NEAR(in_part.head<2>().norm(), 65 * mm, 0.5 * mm);
+    EXPECT_LE(in_part.z(), 12 * mm + 1e-9);
+  }
+  EXPECT_THROW(propped_on_rim(hub.mesh, -0.1), std::invalid_argument);
+  EXPECT_THROW(propped_on_rim(hub.mesh, 2), std::invalid_argument);
+}
+
 TEST(Part, BrakeDiscHolesOpenOnTheHat) {
   const Part disc = load_part(part_path("brake_disc"));
   ASSERT_EQ(disc.features.size(), 12u);

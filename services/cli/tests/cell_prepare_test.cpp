@@ -163,18 +163,23 @@ TEST(CellPrepare, CalibratesAndRegistersTheSimulatedCellCloseToItsTrueRig) {
     EXPECT_GE(count_face(*models, sim::Face::bottom), 1);
   }
   // And tipped over onto its rim (binpick-sim's reference-tipped scene), for the overview
-  // only: its models see the bottom face leaning as the sim laid it (49.4 deg), measured.
-  int tipped = 0;
+  // only: its models see the bottom face leaning as the sim laid it (49.4 deg, from above and
+  // from aside) and propped half way from there to on edge (69.7 deg, from above), measured.
+  int tipped = 0, propped = 0;
   for (const auto& m : registration.overview_models) {
     ASSERT_TRUE(m.part_in_camera);
     const double lean_deg = sim::lean_from_flat(*m.part_in_camera) * kDeg;
-    if (lean_deg > 5) {
+    if (lean_deg < 5) continue;
+    EXPECT_EQ(pose::model_face(m), sim::Face::bottom) << m.file;
+    if (std::abs(lean_deg - 49.4) < 0.5) {
       ++tipped;
-      EXPECT_NEAR(lean_deg, 49.4, 0.5) << m.file;
-      EXPECT_EQ(pose::model_face(m), sim::Face::bottom) << m.file;
+    } else {
+      ++propped;
+      EXPECT_NEAR(lean_deg, 69.7, 0.5) << m.file;
     }
   }
-  EXPECT_EQ(tipped, 2);  // from above and from aside
+  EXPECT_EQ(tipped, 2);
+  EXPECT_EQ(propped, 1);
   for (const auto& m : registration.fine_models) {
     EXPECT_LT(sim::lean_from_flat(*m.part_in_camera) * kDeg, 10) << m.file;
   }

@@ -166,6 +166,7 @@ TEST(Geometry, TiltedViewsLookAtTheSamePointFromTheSameDistance) {
 TEST(Geometry, ATippedFaceIsSeenAlongItsNormalUpToTheMostTilt) {
   auto g = test_geometry();
   g.rig_centre_in_camera = Eigen::Vector3d(0.05, 0, 0);
+  g.bin.inner_size_x = g.bin.inner_size_y = 2;  // walls far away (see the next test)
   const Eigen::Vector3d target(0.1, -0.05, 0.06);
   const double deg = 3.14159265358979323846 / 180;
   const auto look = [&](const Eigen::Isometry3d& camera) { return camera.linear().col(2); };
@@ -189,6 +190,41 @@ TEST(Geometry, ATippedFaceIsSeenAlongItsNormalUpToTheMostTilt) {
   for (const Eigen::Vector3d& n : {Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(0.3, 0, -0.9)}) {
     EXPECT_LT((face_camera(g, target, 0.5, n, 40 * deg).matrix() - straight.matrix()).norm(), 1e-9);
   }
+}
+
+// A face leaning towards a near wall: along its normal the camera would look at the wall's
+// inside from beyond it (and the robot reach out of the cell); the view turns back until its
+// line of sight passes 50 mm over the wall's top.
+TEST(Geometry, AFaceLeaningTowardsANearWallIsSeenOverTheWall) {
+  auto g = test_geometry();  // the bin 500 x 380 mm, walls 200 mm high, floor centre at 0
+  g.rig_centre_in_camera = Eigen::Vector3d(0.05, 0, 0);
+  const double deg = 3.14159265358979323846 / 180;
+  const auto look = [&](const Eigen::Isometry3d& camera) { return camera.linear().col(2); };
+  const auto centre = [&](const Eigen::Isometry3d& camera) {
+    return Eigen::Vector3d(camera * g.rig_centre_in_camera);
+  };
+  const Eigen::Vector3d target(0, 0.13, 0.08);  // 60 mm from the +y wall
+  const Eigen::Vector3d normal(0, std::sin(49 * deg), std::cos(49 * deg));
+  const auto view = face_camera(g, target, 0.5, normal, 40 * deg);
+  const double tilt = std::acos(-look(view).z());
+  EXPECT_LT(tilt, 40 * deg);
+  EXPECT_GT(tilt, 5 * deg);
+  EXPECT_LT(look(view).y(), 0) << "still looking back along the normal, from the wall's side";
+  EXPECT_LT(
+      (centre(view) - (target + 0.5 * Eigen::Vector3d(0, std::sin(tilt), std::cos(tilt)))).norm(),
+      1e-9);
+  EXPECT_TRUE(sees_over_the_walls(g.bin, target, centre(view), 0.05));
+  // 5 degrees more would have looked at the wall.
+  const double more = tilt + 5 * deg;
+  EXPECT_FALSE(sees_over_the_walls(
+      g.bin, target, target + 0.5 * Eigen::Vector3d(0, std::sin(more), std::cos(more)), 0.05));
+  // Leaning the other way, towards the middle of the bin: the whole 40 degrees.
+  const Eigen::Vector3d inwards(0, -normal.y(), normal.z());
+  EXPECT_NEAR(std::acos(-look(face_camera(g, target, 0.5, inwards, 40 * deg)).z()), 40 * deg, 1e-9);
+  // Sight lines: inside the bin, or over the wall's top with room to spare.
+  EXPECT_TRUE(sees_over_the_walls(g.bin, target, {0.1, 0.1, 0.5}, 0.05));
+  EXPECT_TRUE(sees_over_the_walls(g.bin, target, {0, 0.4, 0.9}, 0.05));
+  EXPECT_FALSE(sees_over_the_walls(g.bin, target, {0, 0.4, 0.3}, 0.05));
 }
 
 TEST(Geometry, APartRegisteredWithItsOwnFineDistanceIsSeenFromThere) {
@@ -501,6 +537,30 @@ TEST(Strategy, AllFailedTheTiltedOverviewFindsAnotherPart) {
   EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
                           [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
             5);
+}
+
+// A part whose grasps touch the surface measured around it is not tried again by a tilted look
+// at the same pile (which measures less of its neighbours); once a grasp has touched the pile
+// it is, from the next straight overview.
+TEST(Strategy, APartRefusedForTheMeasuredSurfaceIsNotTriedAgainByATiltedLook) {
+  FakeCell cell(
+      {{.id = 1, .score = 0.9, .refusal = "collision_surface: jaw touches the measured surface"},
+       {.id = 2, .score = 0.8, .hidden_in_overviews = {1}}});
+  Settings s;
+  s.tilted_when_none_pickable = true;
+  Harness h(s);
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2}));
+  // Overviews: straight (1 refused), tilted (1 skipped, 2 picked), straight (1 refused), two
+  // tilted (1 skipped).
+  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
+                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+            5);
+  EXPECT_EQ(std::count_if(h.records.begin(), h.records.end(),
+                          [](const auto& r) { return r.candidate_id == 1; }),
+            2);
+  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: collision_surface 1");
 }
 
 TEST(Strategy, DeadPoseEstimatorIsResentWithTheSameIdThenTheFailureBranch) {

@@ -171,6 +171,12 @@ Eigen::Isometry3d upside_down(const Mesh& mesh);
 // z = 0), its origin above the floor's origin. std::invalid_argument for a mesh that does not
 // tip (no point beyond the edge).
 Eigen::Isometry3d tipped_over(const Mesh& mesh);
+// The part turned over onto its top, then tipped the same way as tipped_over by `lean` [rad]
+// (0..pi/2) and lowered onto the floor: how a part leans steeper than that on a neighbour,
+// propped there, on the one point of its rim lowest (a hub beyond 49.4 degrees: on its
+// flange's rim). In the floor's frame, its origin above the floor's origin.
+// std::invalid_argument for a lean outside 0..pi/2.
+Eigen::Isometry3d propped_on_rim(const Mesh& mesh, double lean);
 // The angle between the part's z and the floor's normal, up or down: how far it leans from
 // lying on a face (0 flat or upside down).
 double lean_from_flat(const Eigen::Isometry3d& pose_on_floor);
