@@ -522,45 +522,33 @@ TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
 
 // tilted_when_none_pickable: a part the straight overview sees but cannot pick, while another
 // is seen only tilted: the tilted look finds it; "none pickable" at last, after two tilted
-// looks that pick nothing.
+// looks that pick nothing. Overviews: straight (1 refused), tilted (2 picked), straight,
+// tilted, tilted. A part refused for touching the surface measured around it is not tried
+// again by a tilted look at the same pile (which measures less of its neighbours), only after
+// a grasp touched the pile, from the next straight overview.
 TEST(Strategy, AllFailedTheTiltedOverviewFindsAnotherPart) {
-  FakeCell cell({{.id = 1, .score = 0.9, .refusal = "on_edge: near wall 1"},
-                 {.id = 2, .score = 0.8, .hidden_in_overviews = {1}}});
-  Settings s;
-  s.tilted_when_none_pickable = true;
-  Harness h(s);
-  h.start(cell);
-  h.run(cell);
-  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2}));
-  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: on_edge 1");
-  // Overviews: straight (1 refused), tilted (2 picked), straight, tilted, tilted.
-  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
-                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
-            5);
-}
-
-// A part whose grasps touch the surface measured around it is not tried again by a tilted look
-// at the same pile (which measures less of its neighbours); once a grasp has touched the pile
-// it is, from the next straight overview.
-TEST(Strategy, APartRefusedForTheMeasuredSurfaceIsNotTriedAgainByATiltedLook) {
-  FakeCell cell(
-      {{.id = 1, .score = 0.9, .refusal = "collision_surface: jaw touches the measured surface"},
-       {.id = 2, .score = 0.8, .hidden_in_overviews = {1}}});
-  Settings s;
-  s.tilted_when_none_pickable = true;
-  Harness h(s);
-  h.start(cell);
-  h.run(cell);
-  EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2}));
-  // Overviews: straight (1 refused), tilted (1 skipped, 2 picked), straight (1 refused), two
-  // tilted (1 skipped).
-  EXPECT_EQ(std::count_if(cell.captures.begin(), cell.captures.end(),
-                          [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
-            5);
-  EXPECT_EQ(std::count_if(h.records.begin(), h.records.end(),
-                          [](const auto& r) { return r.candidate_id == 1; }),
-            2);
-  EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: collision_surface 1");
+  for (const auto& [refusal, tries_of_1] :
+       {std::pair{std::string("on_edge: near wall 1"), 5},
+        {std::string("collision_surface: jaw touches the measured surface"), 2}}) {
+    FakeCell cell({{.id = 1, .score = 0.9, .refusal = refusal},
+                   {.id = 2, .score = 0.8, .hidden_in_overviews = {1}}});
+    Settings s;
+    s.tilted_when_none_pickable = true;
+    Harness h(s);
+    h.start(cell);
+    h.run(cell);
+    EXPECT_EQ(cell.placed, (std::vector<std::uint32_t>{2})) << refusal;
+    EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: " + reason_name(refusal) + " 1");
+    EXPECT_EQ(
+        std::count_if(cell.captures.begin(), cell.captures.end(),
+                      [](const auto& c) { return c.purpose == msg::CapturePurpose::overview; }),
+        5)
+        << refusal;
+    EXPECT_EQ(std::count_if(h.records.begin(), h.records.end(),
+                            [](const auto& r) { return r.candidate_id == 1; }),
+              tries_of_1)
+        << refusal;
+  }
 }
 
 TEST(Strategy, DeadPoseEstimatorIsResentWithTheSameIdThenTheFailureBranch) {
