@@ -18,6 +18,16 @@ constexpr double kPeerSettleTime = 0.3;
 constexpr int kCourtesyResends = 3;  // at 0.3, 0.9 and 2.1 s
 // Candidates of two looks this near (m, across the base's x-y) are one part.
 constexpr double kSamePart = 0.03;
+// A look that measured less than this share of the surface points around a refused part (within
+// kAround) sees too little of its neighbours to try it again.
+constexpr double kSurfaceKept = 0.8;
+constexpr double kAround = 0.15;  // [m] across the base's x-y: a hub's radius and a gripper's
+
+std::size_t points_around(const std::vector<msg::Vector3>& surface, const msg::Vector3& at) {
+  return static_cast<std::size_t>(std::count_if(surface.begin(), surface.end(), [&](const auto& p) {
+    return std::hypot(p.x - at.x, p.y - at.y) < kAround;
+  }));
+}
 // How high `p` stands above the bin floor, if more than `min_height` and `wall_margin` inside
 // the walls.
 std::optional<double> standing_height(const msg::Vector3& p, const sim::Bin& bin, double min_height,
@@ -645,14 +655,17 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
     return out;
   }
   failed_overviews_ = 0;
-  // A part whose grasps touched the surface measured around it is not tried again in the same
-  // pile: a tilted look measures less of its neighbours than the straight overview did. (A
-  // part refused for a rough neighbour is: the look places the neighbours anew.)
+  overview_surface_ = c.surface;
+  // A part whose grasps touched the surface measured around it is tried again in the same pile
+  // only where this look measured as much around it: a tilted look may see less of its
+  // neighbours than the straight overview did. (A part refused for a rough neighbour is: the
+  // look places the neighbours anew.)
   candidates_.clear();
   for (const auto& k : c.items) {
-    const bool refused = std::any_of(
-        refused_untouched_.begin(), refused_untouched_.end(), [&](const msg::Vector3& r) {
-          return std::hypot(k.position.x - r.x, k.position.y - r.y) < kSamePart;
+    const bool refused =
+        std::any_of(refused_untouched_.begin(), refused_untouched_.end(), [&](const Refused& r) {
+          return std::hypot(k.position.x - r.position.x, k.position.y - r.position.y) < kSamePart &&
+                 points_around(c.surface, r.position) < kSurfaceKept * r.surface_points;
         });
     if (!refused) candidates_.push_back(k);
   }
@@ -1035,7 +1048,8 @@ void Strategy::close_pick(Output& out, msg::Status status, const std::string& re
   out.records.push_back(p.entry.record);
   if (status != msg::Status::ok) ++refusals_[reason_name(reason)];
   if (reason_name(reason) == "collision_surface") {
-    refused_untouched_.push_back(p.candidate.position);
+    const auto& at = p.candidate.position;
+    refused_untouched_.push_back({at, points_around(overview_surface_, at)});
   }
   event(out, status == msg::Status::ok ? "pick_done" : "pick_failed",
         reason.empty() ? "placed" : reason);

@@ -274,9 +274,15 @@ class Strategy {
   std::vector<msg::Candidate> candidates_;
   std::size_t next_candidate_ = 0;
   bool touched_ = false;  // a grasp touched the pile since the overview
-  // Where the candidates lay whose grasps touched the measured surface since a grasp last
-  // touched the pile: in the same pile a tilted look's candidate there is the same part.
-  std::vector<msg::Vector3> refused_untouched_;
+  // The candidates whose grasps touched the measured surface since a grasp last touched the
+  // pile: where they lay (a tilted look's candidate there is the same part) and how many points
+  // of the overview's surface lay around them.
+  struct Refused {
+    msg::Vector3 position;
+    std::size_t surface_points = 0;
+  };
+  std::vector<Refused> refused_untouched_;
+  std::vector<msg::Vector3> overview_surface_;  // of the latest overview
   bool picked_since_overview_ = false;
   int failed_overviews_ = 0;
   int fruitless_overviews_ = 0;

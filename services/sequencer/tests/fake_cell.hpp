@@ -25,6 +25,8 @@ struct FakePart {
   std::string refusal;       // the planner's reason when it refuses the part ("" plans)
   bool slips = false;        // the gripper closes on nothing
   std::vector<int> hidden_in_overviews;  // overviews (1: the first) that do not see it
+  // Overviews whose surface (with the right image) shows it, 50 points at its height.
+  std::vector<int> measured_in_overviews;
   // Never a candidate; an overview with the right image shows it in its surface (50 points
   // at its height).
   bool undetected = false;
@@ -114,13 +116,14 @@ class FakeCell {
       // Worst first: the sequencer ranks them itself.
       ++overviews_;
       for (auto it = parts_.rbegin(); it != parts_.rend(); ++it) {
-        if (it->undetected) {
-          for (int i = 0; c.with_right && i < 50; ++i) {
-            out.surface.push_back(
-                {0.1 * it->id - 0.0225 + 0.005 * (i % 10), 0.005 * (i / 10), it->height});
-          }
-          continue;
+        const bool measured =
+            it->undetected || std::count(it->measured_in_overviews.begin(),
+                                         it->measured_in_overviews.end(), overviews_);
+        for (int i = 0; measured && c.with_right && i < 50; ++i) {
+          out.surface.push_back(
+              {0.1 * it->id - 0.0225 + 0.005 * (i % 10), 0.005 * (i / 10), it->height});
         }
+        if (it->undetected) continue;
         if (std::count(it->hidden_in_overviews.begin(), it->hidden_in_overviews.end(),
                        overviews_)) {
           continue;

@@ -523,14 +523,20 @@ TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
 // tilted_when_none_pickable: a part the straight overview sees but cannot pick, while another
 // is seen only tilted: the tilted look finds it; "none pickable" at last, after two tilted
 // looks that pick nothing. Overviews: straight (1 refused), tilted (2 picked), straight,
-// tilted, tilted. A part refused for touching the surface measured around it is not tried
-// again by a tilted look at the same pile (which measures less of its neighbours), only after
-// a grasp touched the pile, from the next straight overview.
+// tilted, tilted. A part refused for touching the surface measured around it is tried again
+// by a tilted look at the same pile only where that measures as much around it; after a grasp
+// touched the pile, from the next straight overview.
 TEST(Strategy, AllFailedTheTiltedOverviewFindsAnotherPart) {
-  for (const auto& [refusal, tries_of_1] :
-       {std::pair{std::string("on_edge: near wall 1"), 5},
-        {std::string("collision_surface: jaw touches the measured surface"), 2}}) {
-    FakeCell cell({{.id = 1, .score = 0.9, .refusal = refusal},
+  struct Case {
+    std::string refusal;
+    std::vector<int> measured_in_overviews;
+    long tries_of_1;
+  };
+  const std::string surface = "collision_surface: jaw touches the measured surface";
+  for (const auto& [refusal, measured, tries_of_1] :
+       {Case{"on_edge: near wall 1", {}, 5}, Case{surface, {1, 2, 3, 4, 5}, 5},
+        Case{surface, {1, 3}, 2}}) {
+    FakeCell cell({{.id = 1, .score = 0.9, .refusal = refusal, .measured_in_overviews = measured},
                    {.id = 2, .score = 0.8, .hidden_in_overviews = {1}}});
     Settings s;
     s.tilted_when_none_pickable = true;
@@ -547,7 +553,7 @@ TEST(Strategy, AllFailedTheTiltedOverviewFindsAnotherPart) {
     EXPECT_EQ(std::count_if(h.records.begin(), h.records.end(),
                             [](const auto& r) { return r.candidate_id == 1; }),
               tries_of_1)
-        << refusal;
+        << refusal << ", measured in " << measured.size() << " overviews";
   }
 }
 
