@@ -665,7 +665,8 @@ Output Strategy::candidates(const msg::Candidates& c, Now now) {
     const bool refused =
         std::any_of(refused_untouched_.begin(), refused_untouched_.end(), [&](const Refused& r) {
           return std::hypot(k.position.x - r.position.x, k.position.y - r.position.y) < kSamePart &&
-                 points_around(c.surface, r.position) < kSurfaceKept * r.surface_points;
+                 static_cast<double>(points_around(c.surface, r.position)) <
+                     kSurfaceKept * static_cast<double>(r.surface_points);
         });
     if (!refused) candidates_.push_back(k);
   }

@@ -816,7 +816,7 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
           tracked = track(model, level, level == top - 1 ? 4 : 1, options, pose, b, worker.offsets);
         }
         pose.level = last;
-        alive[static_cast<std::size_t>(i)] = tracked;
+        alive[static_cast<std::size_t>(i)] = tracked ? 1 : 0;
       });
   b.tracked.clear();
   for (std::size_t i = 0; i < b.candidates.size(); ++i) {
