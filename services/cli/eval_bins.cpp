@@ -35,7 +35,7 @@ void add_counts(json& total, const json& counts) {
 // The bins' summaries (each as `cell run --json` writes it, with "seed") into the totals.
 json totals(const std::vector<json>& bins) {
   json t = {{"bins", json::array()}, {"picks", json::array()}};
-  int parts = 0, picked = 0, attempts = 0, collisions = 0;
+  int parts = 0, picked = 0, attempts = 0, collisions = 0, unpickable = 0;
   json not_pickable = json::object(), failures = json::object();
   std::vector<double> error_mm, error_deg, detect, pose, grasp, compute, cycle;
   for (const json& b : bins) {
@@ -44,6 +44,14 @@ json totals(const std::vector<json>& bins) {
     attempts += b.at("attempts").get<int>();
     collisions += b.at("collisions").get<int>();
     add_counts(not_pickable, b.at("not_pickable"));
+    // Parts the cell saw and could not pick for a stated reason do not lie pickable; a part no
+    // candidate named does (the detector missed it). No more than the sim says are left: a
+    // reason the cell gave twice for one part, or for no part, counts once or not at all.
+    int reported = 0;
+    for (const auto& [reason, count] : b.at("not_pickable").items()) {
+      if (reason != "not_detected") reported += count.get<int>();
+    }
+    unpickable += std::min(reported, b.at("left_in_bin").get<int>());
     add_counts(failures, b.at("failures"));
     t["bins"].push_back({{"seed", b.at("seed")},
                          {"parts", b.at("parts")},
@@ -71,12 +79,6 @@ json totals(const std::vector<json>& bins) {
       }
       t["picks"].push_back(std::move(p));
     }
-  }
-  // Parts the cell saw and could not pick for a stated reason do not lie pickable; a part no
-  // candidate named does (the detector missed it).
-  int unpickable = 0;
-  for (const auto& [reason, count] : not_pickable.items()) {
-    if (reason != "not_detected") unpickable += count.get<int>();
   }
   const int pickable = parts - unpickable;
   t.update(

@@ -249,6 +249,8 @@ options of match:
   --angle start,extent  angle range in degrees (default -180,360: the full circle)
   --scale min,max   scale range (default 1,1)
   --polarity use|ignore  ignore: contrast inversion still matches (default use)
+  --max-tilt D      also match the model's plane tilted up to D degrees (an affine fit;
+                    default 0: rigid)
   --max-overlap O   a match with more of its edge points on a better match's edges is
                     dropped as a second match on one part, 0-1 (default 0.5)
   --num N           report at most N matches, the best first (default 0: all)

@@ -192,6 +192,8 @@ int match_patterns(config::ArgReader args) {
       } else {
         args.fail("--polarity: expected use or ignore, got '" + v + "'");
       }
+    } else if (args.is("--max-tilt")) {
+      options.max_tilt_deg = args.number(0, 60);
     } else if (args.is("--max-overlap")) {
       options.max_overlap = args.number(0, 1);
     } else if (args.is("--num")) {

@@ -18,6 +18,10 @@ constexpr double kPeerSettleTime = 0.3;
 constexpr int kCourtesyResends = 3;  // at 0.3, 0.9 and 2.1 s
 // Candidates of two looks this near (m, across the base's x-y) are one part.
 constexpr double kSamePart = 0.03;
+// Failed picks this near (m, across the base's x-y) are one part left in the report: a leaning
+// part's candidate moves more than kSamePart between looks, two parts' centres lie further
+// apart (a hub's radius is 0.1 m).
+constexpr double kSamePlace = 0.05;
 // A look that measured less than this share of the surface points around a refused part (within
 // kAround) sees too little of its neighbours to try it again.
 constexpr double kSurfaceKept = 0.8;
@@ -396,6 +400,7 @@ void Strategy::recover(Output& out, const PickEntry& open, Now now) {
   // The pile may have changed while the sequencer was away: candidates come from a new look.
   touched_ = true;
   refused_untouched_.clear();
+  failed_untouched_.clear();
   const auto& s = open.state;
   event(out, "recover", "pick " + std::to_string(open.pick_id) + " was at " + s);
   const bool in_motion =
@@ -461,7 +466,6 @@ void Strategy::begin_overview(Output& out, Now now, const Tilt* tilt) {
   pick_.reset();
   candidates_.clear();
   next_candidate_ = 0;
-  refusals_.clear();
   touched_ = false;
   picked_since_overview_ = false;
   msg::RobotCommand c;
@@ -725,8 +729,8 @@ bool Strategy::look_again(Output& out, Now now) {
 }
 
 void Strategy::end_unseen(Output& out, Now now, const Standing& left) {
-  if (!unpickable_.empty()) {
-    end_run(out, now, "none_pickable", "parts left, none pickable: " + unpickable_);
+  if (!failed_untouched_.empty()) {
+    end_run(out, now, "none_pickable", "parts left, none pickable: " + failed_summary());
   } else if (settings_.parts_left_points > 0 && left.points >= settings_.parts_left_points) {
     // The detector names no part, yet something stands on the floor: a part on edge, one
     // steeper than the patterns follow, or no part this cell knows. Not an empty bin.
@@ -746,15 +750,10 @@ void Strategy::next_candidate(Output& out, Now now) {
     // Nothing was touched since the overview: the same look would see the same parts, a
     // tilted one may see others.
     if (!touched_ && settings_.tilted_when_none_pickable) {
-      // The look clears this overview's refusals: what it failed on is kept for the report.
-      const std::string failed = refusal_summary();
-      if (look_again(out, now)) {
-        unpickable_ = failed;
-        return;
-      }
+      if (look_again(out, now)) return;
     }
     if (!touched_ || fruitless_overviews_ >= settings_.max_fruitless_overviews) {
-      end_run(out, now, "none_pickable", "parts left, none pickable: " + refusal_summary());
+      end_run(out, now, "none_pickable", "parts left, none pickable: " + failed_summary());
       return;
     }
     begin_overview(out, now);
@@ -947,6 +946,7 @@ void Strategy::send_segment(Output& out, std::size_t index, const std::string& s
   if (state == "grasp") {
     touched_ = true;
     refused_untouched_.clear();
+    failed_untouched_.clear();
   }
   journal(out, state, c.header.request_id);
   set_status("pick " + std::to_string(p.entry.pick_id) + ": " + state);
@@ -987,7 +987,6 @@ void Strategy::segment_done(Output& out, Now now) {
   ++picked_;
   picked_since_overview_ = true;
   looks_ = 0;
-  unpickable_.clear();
   fruitless_overviews_ = 0;
   std::ostringstream report;
   const auto& r = p.entry.record;
@@ -1047,7 +1046,18 @@ void Strategy::close_pick(Output& out, msg::Status status, const std::string& re
   p.entry.record.finished_ns = now.wall_ns;
   journal(out, "closed", 0);
   out.records.push_back(p.entry.record);
-  if (status != msg::Status::ok) ++refusals_[reason_name(reason)];
+  if (status != msg::Status::ok) {
+    const auto& at = p.candidate.position;
+    const auto same =
+        std::find_if(failed_untouched_.begin(), failed_untouched_.end(), [&](const Failed& f) {
+          return std::hypot(at.x - f.position.x, at.y - f.position.y) < kSamePlace;
+        });
+    if (same == failed_untouched_.end()) {
+      failed_untouched_.push_back({at, reason_name(reason)});
+    } else {
+      same->reason = reason_name(reason);
+    }
+  }
   if (reason_name(reason) == "collision_surface") {
     const auto& at = p.candidate.position;
     refused_untouched_.push_back({at, points_around(overview_surface_, at)});
@@ -1071,13 +1081,15 @@ void Strategy::save_failure(Output& out, const std::string& reason) {
                           .plan = p.plan});
 }
 
-std::string Strategy::refusal_summary() const {
+std::string Strategy::failed_summary() const {
+  std::map<std::string, int> counts;
+  for (const auto& f : failed_untouched_) ++counts[f.reason];
   // The planner's refusals (and other reasons) first, the pose failures apart.
   std::string s;
-  for (const auto& [name, count] : refusals_) {
+  for (const auto& [name, count] : counts) {
     if (name != "pose_failed") s += (s.empty() ? "" : ", ") + name + " " + std::to_string(count);
   }
-  if (const auto it = refusals_.find("pose_failed"); it != refusals_.end()) {
+  if (const auto it = counts.find("pose_failed"); it != counts.end()) {
     s += (s.empty() ? "" : "; ") + std::string("pose_failed ") + std::to_string(it->second);
   }
   return s.empty() ? "no candidate tried" : s;

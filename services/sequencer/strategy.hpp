@@ -240,7 +240,8 @@ class Strategy {
   void end_run(Output& out, Now now, const std::string& kind, const std::string& reason);
   void enter_fault(Output& out, const std::string& reason, Now now);
   void timed_out(Output& out, Now now);
-  std::string refusal_summary() const;
+  // failed_untouched_ counted by reason: "collision_surface 1, on_edge 2; pose_failed 3".
+  std::string failed_summary() const;
   // Compute between two samples' stamps [ms]; `fallback_ms` when a stamp is missing.
   static double compute_ms(std::int64_t input_ns, std::int64_t result_ns, double fallback_ms);
   // The same from the stamp of the frame of request `frame_id`.
@@ -289,11 +290,14 @@ class Strategy {
   int looks_ = 0;         // tilted overviews since the last placed part
   bool looking_ = false;  // the overview under way is one of them
   Standing unseen_;       // the surface standing on the floor at the last empty overview
-  // The failures of the last overview whose candidates all failed (since the last placed
-  // part): what "none pickable" reports when a tilted look then sees nothing.
-  std::string unpickable_;
-  // This overview's failed picks by reason name (the planner's refusal, "pose_failed", ...).
-  std::map<std::string, int> refusals_;
+  // The picks that failed since a grasp last touched the pile, one per place (the looks at
+  // one pile name a part again about where it lay), with the latest reason name (the
+  // planner's refusal, "pose_failed", ...): what "none pickable" reports, a part per place.
+  struct Failed {
+    msg::Vector3 position;
+    std::string reason;
+  };
+  std::vector<Failed> failed_untouched_;
   int picked_ = 0;  // this run
 };
 

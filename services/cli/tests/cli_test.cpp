@@ -229,6 +229,37 @@ TEST(Cli, RegisterPatternThenMatchFindsBothDiscsAndWritesJsonAndDrawing) {
   EXPECT_NE(roi.out.find(f.model + " 110."), std::string::npos) << roi.out;
 }
 
+// --max-tilt reaches the matcher: a disc squeezed to cos(35°) across, as a plane tilted 35°
+// shows it, is missed rigidly and found with the tilt allowed.
+TEST(Cli, MatchWithMaxTiltFindsAForeshortenedPart) {
+  const PatternFiles f;
+  ASSERT_EQ(
+      run_binpick("register pattern --image " + f.train + " --roi 50,40,101,101 --out " + f.model)
+          .exit_code,
+      0);
+  cv::Mat flat(240, 400, CV_8UC1, cv::Scalar(60));
+  draw_disc(flat, {200, 120}, 30);
+  const double squeeze = std::cos(35 * CV_PI / 180);
+  const cv::Matx23d warp(squeeze, 0, 200 * (1 - squeeze), 0, 1, 0);
+  cv::Mat tilted;
+  cv::warpAffine(flat, tilted, warp, flat.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const auto scene = f.dir.path() + "/tilted.png";
+  cv::imwrite(scene, tilted);
+  const auto match = "match --model " + f.model + " --image " + scene + " --min-score 0.5";
+  const auto rigid = run_binpick(match);
+  ASSERT_EQ(rigid.exit_code, 0) << rigid.err;
+  EXPECT_NE(rigid.out.find("0 matches"), std::string::npos) << rigid.out;
+  const auto json_path = f.dir.path() + "/tilted.json";
+  const auto affine = run_binpick(match + " --max-tilt 40 --json " + json_path);
+  ASSERT_EQ(affine.exit_code, 0) << affine.err;
+  const auto j = nlohmann::json::parse(std::ifstream(json_path));
+  ASSERT_EQ(j["matches"].size(), 1u) << j.dump();
+  const auto& m = j["matches"][0];
+  EXPECT_NEAR(m["x_px"].get<double>(), 200, 0.1) << m.dump();
+  EXPECT_NEAR(m["y_px"].get<double>(), 120, 0.1) << m.dump();
+  EXPECT_GT(m["score"].get<double>(), 0.95) << m.dump();
+}
+
 // Exit code 2 and one line on stderr that contains `says`.
 void expect_usage_error(const std::string& args, const std::string& says) {
   const auto r = run_binpick(args);
@@ -274,6 +305,7 @@ TEST(Cli, PatternVerbsNameTheBadOptionOrFileWithExitCode2) {
   expect_usage_error(match + " --scale 1.1,0.9", "--scale: expected 0 < min <= max <= 10");
   expect_usage_error(match + " --scale 1,x", "--scale: expected min,max, got '1,x'");
   expect_usage_error(match + " --polarity sideways", "--polarity: expected use or ignore");
+  expect_usage_error(match + " --max-tilt 70", "--max-tilt: expected a number in");
   expect_usage_error(match + " --num -1", "--num: expected an integer");
   expect_usage_error(match + " --roi 300,200,200,100", "--roi: 300,200,200,100 is not inside");
   expect_usage_error("match --model " + f.dir.path() + "/none.yml --image " + f.scene,

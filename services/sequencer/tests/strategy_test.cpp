@@ -520,6 +520,23 @@ TEST(Strategy, AllRefusedIsPartsLeftNonePickableWithTheReasonsCounted) {
   ASSERT_TRUE(h.failures[0].plan.has_value());
 }
 
+// "None pickable" counts every part that failed since the pile was last touched, one per
+// place: 1 is refused in the straight overview and hidden from the tilted looks, 2 is seen
+// only by the first tilted look and gives no pose, 3 fails in every look.
+TEST(Strategy, NonePickableReportsEveryPlaceThatFailedSinceThePileWasTouched) {
+  FakeCell cell(
+      {{.id = 1, .score = 0.9, .refusal = "on_edge: near wall 2", .hidden_in_overviews = {2, 3}},
+       {.id = 2, .score = 0.8, .pose_from_view = 0, .hidden_in_overviews = {1, 3}},
+       {.id = 3, .score = 0.7, .refusal = "flipped: every approach from below"}});
+  Harness h;
+  h.start(cell);
+  h.run(cell);
+  EXPECT_EQ(h.strategy.mode(), Mode::finished);
+  EXPECT_EQ(h.strategy.end_reason(),
+            "parts left, none pickable: flipped 1, on_edge 1; pose_failed 1");
+  EXPECT_TRUE(cell.placed.empty());
+}
+
 // tilted_when_none_pickable: a part the straight overview sees but cannot pick, while another
 // is seen only tilted: the tilted look finds it; "none pickable" at last, after two tilted
 // looks that pick nothing. Overviews: straight (1 refused), tilted (2 picked), straight,
