@@ -1046,8 +1046,8 @@ void Strategy::close_pick(Output& out, msg::Status status, const std::string& re
   p.entry.record.finished_ns = now.wall_ns;
   journal(out, "closed", 0);
   out.records.push_back(p.entry.record);
+  const auto& at = p.candidate.position;
   if (status != msg::Status::ok) {
-    const auto& at = p.candidate.position;
     const auto same =
         std::find_if(failed_untouched_.begin(), failed_untouched_.end(), [&](const Failed& f) {
           return std::hypot(at.x - f.position.x, at.y - f.position.y) < kSamePlace;
@@ -1059,7 +1059,6 @@ void Strategy::close_pick(Output& out, msg::Status status, const std::string& re
     }
   }
   if (reason_name(reason) == "collision_surface") {
-    const auto& at = p.candidate.position;
     refused_untouched_.push_back({at, points_around(overview_surface_, at)});
   }
   event(out, status == msg::Status::ok ? "pick_done" : "pick_failed",
