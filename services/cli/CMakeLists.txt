@@ -5,7 +5,7 @@ binpick_find_opencv(imgproc)
 binpick_find_opencv(calib3d)
 binpick_add_executable(binpick SOURCES main.cpp bench_transport.cpp sim_render.cpp bench_detector.cpp
   pattern_verbs.cpp calibrate_verbs.cpp cell_processes.cpp cell_prepare.cpp cell_run.cpp
-  cell_control_verbs.cpp health_verb.cpp eval_accuracy.cpp eval_bins.cpp eval_chaos.cpp fault_injection.cpp plot.cpp
+  cell_control_verbs.cpp health_verb.cpp eval_accuracy.cpp eval_bins.cpp bins_totals.cpp eval_chaos.cpp fault_injection.cpp plot.cpp
   LIBS binpick_process binpick_cell binpick_render binpick_scenes binpick_vision binpick_calib
     binpick_pose opencv::imgproc opencv::imgcodecs opencv::calib3d
     nlohmann_json::nlohmann_json)
@@ -17,6 +17,10 @@ if(BINPICK_TESTS)
   foreach(vendor IN LISTS BINPICK_VENDORS)
     add_dependencies(cli_test.${vendor} binpick.${vendor})
   endforeach()
+  # eval bins' totals from bin summaries.
+  binpick_add_test(bins_totals_test NEUTRAL SOURCES tests/bins_totals_test.cpp bins_totals.cpp
+    LIBS nlohmann_json::nlohmann_json LABELS unit)
+  target_include_directories(bins_totals_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # The cell control verbs on their own, against a fake sequencer.
   binpick_add_test(cell_control_test SOURCES tests/cell_control_test.cpp cell_control_verbs.cpp
     LIBS binpick_test_support binpick_cell LABELS unit DOMAINS 2)
