@@ -1,4 +1,4 @@
-// Fault injection (issue 8, DESIGN §6): `binpick cell run` empties a 4-part bin of the
+// Fault injection (issue 8, DESIGN §6): `binpick cell run` empties a 6-part bin of the
 // cell_e2e_prepare fixture's cell while faults hit it, each triggered by the CycleEvent of a
 // phase of a pick (not by a sleep). KillAtEveryPhase SIGKILLs one service
 // (BINPICK_FAULT_SERVICE) at every phase of the first pick — capture, detect, pose, plan,
@@ -20,13 +20,14 @@ namespace {
 
 using e2e::env;
 
-// Four picks: a kill that finds its service still restarting from the last one waits for
-// its phase in the next pick.
-constexpr int kParts = 4;
+// Six picks: a kill that finds its service still restarting from the last one (the
+// supervisor's back-off reaches 1 s) waits for its phase in the next pick, and one service's
+// eight phases then take up to five picks (four were one short on a loaded CI machine).
+constexpr int kParts = 6;
 const char* const kPhases[] = {"capture",  "detect", "pose", "plan",
                                "approach", "grasp",  "lift", "place"};
 
-// A 4-part run with `faults` (cell run options); its summary.
+// A kParts-part run with `faults` (cell run options); its summary.
 nlohmann::json run_with(const std::string& name, const std::string& faults) {
   const auto out = env("BINPICK_E2E_DATA") + "-fault-" + name + "-" + env("BINPICK_E2E_DOMAIN");
   // Time scale 5: a motion lasts long enough that a fault at its start lands in it.
