@@ -17,7 +17,7 @@ struct DetectorBenchOptions {
   int guil_scenes = 3;
   int template_scenes = 9;
   int planar_per_part = 10;
-  double min_score = 0.5;           // of gpm: a part 70 % visible scores at most ~0.7
+  double min_score = 0.5;  // of gpm: a part 70 % visible scores at most ~0.7
   // gpm's tilt and polarity. Rigid with polarity used measured best here (12 scenes: recall
   // 0.36 / precision 0.92, against 0.26 / 0.89 tilted up to 30 deg with polarity ignored).
   double max_tilt_deg = 0;

@@ -90,7 +90,7 @@ Segment segment_from(const json& j) {
     p.gripper = static_cast<msg::GripperAction>(w.at("gripper").get<std::uint32_t>());
     p.gripper_opening = w.at("opening").get<double>();
     p.speed = w.at("speed").get<double>();
-    s.waypoints.push_back(std::move(p));
+    s.waypoints.push_back(p);
   }
   return s;
 }
@@ -127,6 +127,23 @@ std::optional<PickEntry> from_line(const std::string& line) {
   }
 }
 
+std::string to_line(const RunEntry& e) {
+  return json{{"run", e.run_id}, {"mode", e.mode}, {"picked", e.picked}}.dump();
+}
+
+std::optional<RunEntry> run_from_line(const std::string& line) {
+  try {
+    const auto j = json::parse(line);
+    RunEntry e;
+    e.run_id = j.at("run").get<std::uint64_t>();
+    e.mode = j.at("mode").get<std::string>();
+    e.picked = j.at("picked").get<int>();
+    return e;
+  } catch (const json::exception&) {
+    return std::nullopt;
+  }
+}
+
 PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
   if (path_.empty()) return;
   std::ifstream in(path_);
@@ -142,6 +159,10 @@ PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
           std::max(r.last_request_id, ids["ids"].value("request", std::uint64_t{0}));
       continue;
     }
+    if (auto run = run_from_line(text)) {
+      r.run = std::move(run);
+      continue;
+    }
     const auto e = from_line(text);
     if (!e) continue;
     r.last_pick_id = std::max(r.last_pick_id, e->pick_id);
@@ -154,9 +175,10 @@ PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
     }
   }
   in.close();
-  // Compacted: the ids, the last closed pick, the open pick.
+  // Compacted: the ids, the run, the last closed pick, the open pick.
   std::string compact =
       json{{"ids", {{"pick", r.last_pick_id}, {"request", r.last_request_id}}}}.dump() + "\n";
+  if (r.run) compact += to_line(*r.run) + "\n";
   if (r.last_closed) {
     PickEntry closed;
     closed.pick_id = r.last_closed->pick_id;
@@ -168,8 +190,14 @@ PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
   process::replace_durably(path_, compact);
 }
 
-void PickJournal::append(const PickEntry& entry) {
-  if (!path_.empty()) process::append_durably(path_, to_line(entry) + "\n");
+void PickJournal::append(const std::vector<PickEntry>& entries,
+                         const std::optional<RunEntry>& run) {
+  if (path_.empty() || (entries.empty() && !run)) return;
+  std::string lines;
+  for (const auto& e : entries) lines += to_line(e) + "\n";
+  // A closed pick and the run's count after it in one write: a crash keeps both or neither.
+  if (run) lines += to_line(*run) + "\n";
+  process::append_durably(path_, lines);
 }
 
 }  // namespace binpick::sequencer

@@ -35,11 +35,23 @@ struct PickEntry {
   bool operator==(const PickEntry&) const = default;
 };
 
+// The run the picks belong to, journaled at each change of its mode and count: a restarted
+// sequencer goes on with a run that had not ended (running, paused or stopping, its picks
+// counted on, so that max_picks and the end report hold across a crash), whatever its
+// autostart says; "ended" (finished, or stopped by a fault) waits for autostart or start.
+struct RunEntry {
+  std::uint64_t run_id = 0;
+  std::string mode;  // running, paused, stopping, ended
+  int picked = 0;    // ok picks of the run so far
+  bool operator==(const RunEntry&) const = default;
+};
+
 struct JournalContents {
   std::uint64_t last_pick_id = 0;
   std::uint64_t last_request_id = 0;
   std::optional<PickEntry> open;               // last state of a pick never closed
   std::optional<msg::PickRecord> last_closed;  // the newest closed pick's record
+  std::optional<RunEntry> run;                 // the last run's last state
 };
 
 class PickJournal {
@@ -51,8 +63,9 @@ class PickJournal {
 
   // What was in the file when it was opened.
   const JournalContents& recovered() const { return recovered_; }
-  // Durable before it returns; std::runtime_error otherwise.
-  void append(const PickEntry& entry);
+  // One write, durable before it returns (a crash keeps all of them or a torn last line);
+  // std::runtime_error otherwise.
+  void append(const std::vector<PickEntry>& entries, const std::optional<RunEntry>& run = {});
   const std::string& path() const { return path_; }
 
  private:
@@ -63,5 +76,7 @@ class PickJournal {
 // One line of the journal, without the newline, and back (nullopt: not an entry).
 std::string to_line(const PickEntry& entry);
 std::optional<PickEntry> from_line(const std::string& line);
+std::string to_line(const RunEntry& entry);
+std::optional<RunEntry> run_from_line(const std::string& line);
 
 }  // namespace binpick::sequencer

@@ -207,9 +207,7 @@ SequencerNode::SequencerNode(service::Runtime& runtime, const Settings& settings
   LOG_INFO << "journal " << journal_.path() << ": last pick " << r.last_pick_id
            << (r.open ? ", pick " + std::to_string(r.open->pick_id) + " open at " + r.open->state
                       : std::string());
-  if (settings_.autostart) {
-    post([](Strategy& st, Now n) { return st.control(msg::CellCommand::start, 0, n); });
-  }
+  post([](Strategy& st, Now n) { return st.startup(n); });
   runtime_.set_status(msg::ServiceState::ready, strategy_.status());
   worker_ = std::jthread([this](std::stop_token stop) { loop(stop); });
 }
@@ -250,7 +248,7 @@ void SequencerNode::loop(const std::stop_token& stop) {
 
 void SequencerNode::apply(Output out) {
   try {
-    for (const auto& entry : out.journal) journal_.append(entry);
+    journal_.append(out.journal, out.run);
   } catch (const std::runtime_error& e) {
     // Without a durable journal a restart could pick a part twice: nothing goes out.
     LOG_ERROR << "pick journal: " << e.what() << "; holding every request";

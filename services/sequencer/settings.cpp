@@ -54,7 +54,8 @@ const char* const settings_usage =
   save_failures: true     frames and results of failed attempts under <data>/failures/
   speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
                           (0: the planner's own)
-  autostart: true         run at once; false: wait for `binpick cell start`
+  autostart: true         run at once; false: wait for `binpick cell start` (a run a
+                          restart interrupted goes on either way: the journal has it)
 )";
 
 namespace {

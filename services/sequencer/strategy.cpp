@@ -215,10 +215,25 @@ std::string reason_name(const std::string& reason) {
 Strategy::Strategy(Settings settings, Geometry geometry, const JournalContents& journal,
                    std::uint64_t request_floor)
     : settings_(std::move(settings)),
-      geometry_(geometry),
+      geometry_(std::move(geometry)),
       last_pick_id_(journal.last_pick_id),
       last_request_id_(std::max(journal.last_request_id, request_floor)),
-      open_(journal.open) {}
+      open_(journal.open),
+      run_id_(journal.run ? journal.run->run_id : 0) {
+  if (journal.run && journal.run->mode != "ended") unended_run_ = journal.run;
+}
+
+Output Strategy::startup(Now now) {
+  Output out;
+  if (!unended_run_) {
+    if (settings_.autostart) start_run(out, now);
+    return out;
+  }
+  const RunEntry run = *unended_run_;
+  unended_run_.reset();
+  start_run(out, now, run);
+  return out;
+}
 
 std::string Strategy::status() const { return std::string(to_string(mode_)) + ": " + activity_; }
 
@@ -299,7 +314,7 @@ Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now
       break;
     case msg::CellCommand::pause:
       if (mode_ == Mode::running) {
-        mode_ = Mode::paused;
+        set_mode(out, Mode::paused);
         answer = "paused";
         event(out, "paused", "the current motion finishes, then the cell holds");
       } else {
@@ -308,7 +323,7 @@ Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now
       break;
     case msg::CellCommand::resume:
       if (mode_ == Mode::paused) {
-        mode_ = Mode::running;
+        set_mode(out, Mode::running);
         answer = "resumed";
         event(out, "resumed", "");
         if (pending_ && !pending_->sent) {
@@ -321,7 +336,7 @@ Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now
       break;
     case msg::CellCommand::stop:
       if (mode_ == Mode::running || mode_ == Mode::paused) {
-        mode_ = Mode::stopping;
+        set_mode(out, Mode::stopping);
         answer = "stopping";
         event(out, "stopping", "the current motion finishes; a part held is placed first");
         if (finishing_a_pick()) {
@@ -347,7 +362,7 @@ Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now
       } else if (robot_ && robot_->connected && robot_->fault) {
         answer = "refused: the robot still reports " + robot_->fault_reason;
       } else {
-        mode_ = Mode::waiting;
+        set_mode(out, Mode::waiting);
         answer = "acknowledged";
         set_status("fault acknowledged (" + end_reason_ + "); waiting for start");
         event(out, "acknowledged", end_reason_);
@@ -358,13 +373,30 @@ Output Strategy::control(msg::CellCommand command, std::uint64_t request_id, Now
   return out;
 }
 
-void Strategy::start_run(Output& out, Now now) {
-  mode_ = Mode::running;
+void Strategy::set_mode(Output& out, Mode mode) {
+  mode_ = mode;
+  const bool going_on = mode == Mode::running || mode == Mode::paused || mode == Mode::stopping;
+  out.run = RunEntry{run_id_, going_on ? to_string(mode) : "ended", picked_};
+}
+
+void Strategy::start_run(Output& out, Now now, const std::optional<RunEntry>& unended) {
   end_reason_.clear();
-  picked_ = 0;
   failed_overviews_ = 0;
   fruitless_overviews_ = 0;
-  event(out, "run_started", "");
+  if (unended) {
+    picked_ = unended->picked;
+    set_mode(out, unended->mode == "paused"     ? Mode::paused
+                  : unended->mode == "stopping" ? Mode::stopping
+                                                : Mode::running);
+    event(out, "run_resumed",
+          "run " + std::to_string(run_id_) + " after a restart, " + std::to_string(picked_) +
+              " picked so far, " + unended->mode);
+  } else {
+    ++run_id_;
+    picked_ = 0;
+    set_mode(out, Mode::running);
+    event(out, "run_started", "");
+  }
   // The robot's state first: a part in the gripper, or a pick the journal left open, decide
   // what comes before the next overview.
   set_status("waiting for the robot's state");
@@ -515,7 +547,7 @@ Output Strategy::robot_state(const msg::RobotState& state, Now now) {
 
 void Strategy::enter_fault(Output& out, const std::string& reason, Now now) {
   pending_.reset();
-  mode_ = Mode::fault;
+  set_mode(out, Mode::fault);
   end_reason_ = reason;
   // The operator clears the cell; the pick is over. Nothing moves until ack and start. A
   // collision is the failure most worth its frames.
@@ -985,6 +1017,7 @@ void Strategy::segment_done(Output& out, Now now) {
   record.pose_ms = frame_compute_ms(p.capture_id, p.pose_ns, p.pose_ms);
   record.grasp_ms = compute_ms(p.pose_ns, p.plan_ns, p.grasp_ms);
   ++picked_;
+  set_mode(out, mode_);  // the count, journaled with the closed pick
   picked_since_overview_ = true;
   looks_ = 0;
   fruitless_overviews_ = 0;
@@ -1105,7 +1138,7 @@ void Strategy::end_run(Output& out, Now now, const std::string& kind, const std:
                "candidate was left to go on with",
                now);
   }
-  mode_ = Mode::finished;
+  set_mode(out, Mode::finished);
   end_reason_ = reason;
   set_status(reason);
   event(out, kind, reason);

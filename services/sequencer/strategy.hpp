@@ -65,6 +65,7 @@ struct FailedAttempt {
 
 struct Output {
   std::vector<PickEntry> journal;  // written (fsync'd) before the rest goes out
+  std::optional<RunEntry> run;     // the run's new state, written with them
   std::vector<msg::PickRecord> records;
   std::vector<FailedAttempt> failures;
   std::vector<Event> events;
@@ -135,6 +136,9 @@ class Strategy {
   Strategy(Settings settings, Geometry geometry, const JournalContents& journal,
            std::uint64_t request_floor);
 
+  // What comes first: a run the journal left unended goes on (picks counted on, paused or
+  // stopping as it was); else a new run when settings.autostart, or nothing (wait for start).
+  Output startup(Now now);
   // `request_id` of the CellControl, echoed by the "control" event that answers it.
   Output control(msg::CellCommand command, std::uint64_t request_id, Now now);
   Output robot_state(const msg::RobotState& state, Now now);
@@ -211,7 +215,9 @@ class Strategy {
   void journal(Output& out, const std::string& state, std::uint64_t request_id);
   void set_status(std::string text) { activity_ = std::move(text); }
 
-  void start_run(Output& out, Now now);
+  // `unended`: the journal's run, gone on with; none: a new run.
+  void start_run(Output& out, Now now, const std::optional<RunEntry>& unended = std::nullopt);
+  void set_mode(Output& out, Mode mode);
   void robot_known(Output& out, Now now);
   void recover(Output& out, const PickEntry& open, Now now);
   // The next tilted overview before the run ends (settings.tilted_overviews of
@@ -299,6 +305,8 @@ class Strategy {
   };
   std::vector<Failed> failed_untouched_;
   int picked_ = 0;  // this run
+  std::uint64_t run_id_ = 0;
+  std::optional<RunEntry> unended_run_;  // from the journal, until startup()
 };
 
 }  // namespace binpick::sequencer

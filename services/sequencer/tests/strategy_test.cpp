@@ -50,10 +50,9 @@ class Harness {
 
   void take(Output o) {
     // In the node's order: the journal before anything goes out.
-    for (const auto& e : o.journal) {
-      order.push_back("J" + std::to_string(e.request_id));
-      if (file_) file_->append(e);
-    }
+    for (const auto& e : o.journal) order.push_back("J" + std::to_string(e.request_id));
+    if (file_) file_->append(o.journal, o.run);
+    if (o.run) runs.push_back(*o.run);
     journaled.insert(journaled.end(), o.journal.begin(), o.journal.end());
     records.insert(records.end(), o.records.begin(), o.records.end());
     failures.insert(failures.end(), o.failures.begin(), o.failures.end());
@@ -131,6 +130,7 @@ class Harness {
   bool standby_pair = false;  // two detectors and two pose-estimators
   double t = 0;
   std::vector<PickEntry> journaled;
+  std::vector<RunEntry> runs;
   std::vector<msg::PickRecord> records;
   std::vector<FailedAttempt> failures;
   std::vector<Event> events;
@@ -825,7 +825,7 @@ TEST(Journal, AnOpenPickBeforeTheGraspGoesOnUnderItsIdAfterARestart) {
   e.record.started_ns = 1'700'000'000'000'000'000;
   {
     PickJournal j(path);
-    j.append(e);
+    j.append({e});
   }
   PickJournal j(path);
   ASSERT_TRUE(j.recovered().open.has_value());
@@ -941,6 +941,67 @@ TEST(Journal, LinesRoundTrip) {
   EXPECT_EQ(*back, e);
   EXPECT_FALSE(from_line("{\"pick\": 1}").has_value());
   EXPECT_FALSE(from_line("not json").has_value());
+
+  const RunEntry run{4, "paused", 11};
+  const auto run_back = run_from_line(to_line(run));
+  ASSERT_TRUE(run_back.has_value());
+  EXPECT_EQ(*run_back, run);
+  // Neither kind of line is taken for the other.
+  EXPECT_FALSE(from_line(to_line(run)).has_value());
+  EXPECT_FALSE(run_from_line(to_line(e)).has_value());
+}
+
+TEST(Journal, ARunARestartInterruptedGoesOnWithItsCountWhateverAutostartSays) {
+  const testkit::TempDir dir;
+  const auto path = dir.path() + "/sequencer-1.jsonl";
+  Settings s;
+  s.max_picks = 3;
+  s.autostart = false;
+  FakeCell cell({{.id = 1}, {.id = 2}, {.id = 3}, {.id = 4}, {.id = 5}});
+  {
+    PickJournal journal(path);
+    Harness h(s, journal.recovered(), &journal);
+    h.start(cell);
+    // Two parts placed, then a crash.
+    while (h.records.size() < 2) {
+      if (!h.step(cell)) {
+        h.t += 0.1;
+        h.take(h.strategy.tick(h.now()));
+      }
+    }
+    ASSERT_FALSE(h.runs.empty());
+    EXPECT_EQ(h.runs.back(), (RunEntry{1, "running", 2}));
+  }
+  // Opened twice: the compacted journal keeps the run.
+  { const PickJournal compacting(path); }
+  PickJournal reopened(path);
+  ASSERT_TRUE(reopened.recovered().run.has_value());
+  EXPECT_EQ(*reopened.recovered().run, (RunEntry{1, "running", 2}));
+  Harness r(s, reopened.recovered(), &reopened);
+  r.take(r.strategy.robot_state(cell.state(), r.now()));
+  r.take(r.strategy.startup(r.now()));
+  EXPECT_TRUE(r.saw("run_resumed"));
+  EXPECT_EQ(r.strategy.mode(), Mode::running) << "autostart off, yet the run goes on";
+  r.run(cell);
+  // max_picks counts the picks before the crash: one more, not three.
+  EXPECT_EQ(r.strategy.end_reason(), "max picks reached (3 picked)");
+  EXPECT_EQ(r.records.size(), 1u);
+  EXPECT_EQ(cell.parts().size(), 2u);
+  ASSERT_FALSE(r.runs.empty());
+  EXPECT_EQ(r.runs.back(), (RunEntry{1, "ended", 3}));
+
+  // A run that ended is not gone on with: without autostart the next start waits.
+  PickJournal third(path);
+  Harness w(s, third.recovered(), &third);
+  w.take(w.strategy.robot_state(cell.state(), w.now()));
+  w.take(w.strategy.startup(w.now()));
+  EXPECT_EQ(w.strategy.mode(), Mode::waiting);
+  EXPECT_TRUE(w.commands.empty() && w.captures.empty());
+  // Started, it is a new run, counted from 0.
+  w.take(w.strategy.control(msg::CellCommand::start, 1, w.now()));
+  w.run(cell);
+  EXPECT_EQ(w.strategy.end_reason(), "bin empty (2 picked)");
+  EXPECT_EQ(w.runs.back(), (RunEntry{2, "ended", 2}));
 }
 
 TEST(Settings, EveryKeyIsReadAndAMistakeIsAConfigError) {
