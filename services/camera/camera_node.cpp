@@ -28,10 +28,15 @@ msg::Image to_image(const cv::Mat& grey) {
 }  // namespace
 
 std::optional<std::string> state_problem(const std::optional<msg::RobotState>& state,
-                                         std::int64_t now_ns, std::chrono::nanoseconds max_age) {
+                                         std::int64_t now_ns, std::chrono::nanoseconds max_age,
+                                         std::int64_t asked_ns) {
   if (!state) return "no RobotState from the robot gateway yet";
   if (!state->connected) return "the robot gateway has no controller link: " + state->fault_reason;
   if (state->moving) return "the robot is moving";
+  if (state->header.stamp_ns < asked_ns) {
+    return "no RobotState taken after the request (the latest is " +
+           std::to_string((asked_ns - state->header.stamp_ns) / 1'000'000) + " ms older)";
+  }
   const auto age = std::chrono::nanoseconds(now_ns - state->header.stamp_ns);
   if (age > max_age) {
     return "the latest RobotState is " +
@@ -109,12 +114,14 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
     const auto wait =
         robot_ ? settings_.state_wait : std::max(settings_.state_wait, settings_.first_state_wait);
     robot_changed_.wait_for(lock, wait, [&] {
-      return !state_problem(robot_, service::now_ns(), settings_.max_state_age);
+      return !state_problem(robot_, service::now_ns(), settings_.max_state_age,
+                            request.header.stamp_ns);
     });
     robot = robot_;
   }
   frame.capture_stamp_ns = service::now_ns();
-  if (const auto problem = state_problem(robot, frame.capture_stamp_ns, settings_.max_state_age)) {
+  if (const auto problem = state_problem(robot, frame.capture_stamp_ns, settings_.max_state_age,
+                                         request.header.stamp_ns)) {
     frame.status = msg::Status::failed;
     frame.reason = *problem;
     return frame;

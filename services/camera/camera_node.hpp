@@ -32,9 +32,12 @@ struct NodeSettings {
   double exposure = 1;
 };
 
-// Why no frame can be taken with this robot state, or nullopt.
+// Why no frame can be taken with this robot state, or nullopt. `asked_ns`: the request's
+// stamp; a state taken before it may show the robot before the move the requester waited
+// for (it arrives late under load), so only a later one counts (0: any).
 std::optional<std::string> state_problem(const std::optional<msg::RobotState>& state,
-                                         std::int64_t now_ns, std::chrono::nanoseconds max_age);
+                                         std::int64_t now_ns, std::chrono::nanoseconds max_age,
+                                         std::int64_t asked_ns = 0);
 
 class CameraNode : public service::Node {
  public:

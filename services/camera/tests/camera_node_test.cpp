@@ -53,6 +53,10 @@ TEST(StateProblem, NoStateNoLinkMovingOrStaleStateIsNoCapture) {
   s.connected = false;
   EXPECT_TRUE(camera::state_problem(s, now, 500ms));
   EXPECT_TRUE(camera::state_problem(robot_at(0.5), now + 2'000'000'000, 500ms));
+  // Taken before the request: maybe before the move the requester waited for.
+  const auto before = robot_at(0.5);
+  EXPECT_TRUE(camera::state_problem(before, now, 500ms, before.header.stamp_ns + 1));
+  EXPECT_FALSE(camera::state_problem(before, now, 500ms, before.header.stamp_ns));
 }
 
 TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
