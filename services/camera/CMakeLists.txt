@@ -17,7 +17,7 @@ target_compile_definitions(binpick-camera_objects PRIVATE BINPICK_VERSION="${PRO
 
 if(BINPICK_TESTS)
   binpick_add_test(camera_node_test SOURCES tests/camera_node_test.cpp
-    LIBS binpick_camera binpick_test_support opencv::imgcodecs LABELS unit DOMAINS 1)
+    LIBS binpick_camera binpick_test_support opencv::imgcodecs LABELS unit DOMAINS 3)
   binpick_add_test(camera_process_test SOURCES tests/camera_process_test.cpp
     LIBS binpick_test_support binpick_cell binpick_geometry LABELS integration DOMAINS 1
     CROSS TIMEOUT 120)

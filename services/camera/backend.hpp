@@ -27,6 +27,9 @@ class Backend {
   // simulator renders there; real cameras ignore it). `exposure` is a multiple of the
   // camera's base exposure.
   virtual Images capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) = 0;
+  // Each capture is a new look at the scene; false: a replay, whose next pair a monitoring
+  // stream would take from the requests.
+  virtual bool live() const { return true; }
 };
 
 }  // namespace binpick::camera

@@ -63,7 +63,15 @@ CameraNode::CameraNode(service::Runtime& runtime, std::unique_ptr<Backend> backe
                        robot_changed_.notify_all();
                      }}),
       requests_in_(runtime.participant(), bus::topics::capture_request,
-                   {.on_data = [this](const msg::CaptureRequest& r) { on_request(r); }}) {}
+                   {.on_data = [this](const msg::CaptureRequest& r) { on_request(r); }}) {
+  if (settings_.stream_hz <= 0) return;
+  if (!backend_->live()) {
+    throw std::invalid_argument(
+        "stream: the backend replays recorded pairs; a stream would take them from the requests");
+  }
+  stream_out_.emplace(runtime.participant(), bus::topics::camera_stream);
+  streamer_ = std::jthread([this](const std::stop_token& stop) { stream(stop); });
+}
 
 void CameraNode::on_request(const msg::CaptureRequest& request) {
   if (request.header.cell_id != runtime_.cell_id()) return;  // another cell's camera answers
@@ -128,8 +136,13 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
   }
   frame.flange_pose = robot->flange_pose;
   const bool stereo = request.purpose != msg::CapturePurpose::overview || request.with_right;
+  take_images(frame, stereo, request.exposure > 0 ? request.exposure : settings_.exposure);
+  return frame;
+}
+
+void CameraNode::take_images(msg::StereoFrame& frame, bool stereo, double exposure) {
   try {
-    const double exposure = request.exposure > 0 ? request.exposure : settings_.exposure;
+    const std::lock_guard lock(backend_mutex_);
     const auto images = backend_->capture(geometry::from_msg(frame.flange_pose), stereo, exposure);
     frame.left = to_image(images.left);
     frame.right = to_image(images.right);
@@ -137,7 +150,45 @@ msg::StereoFrame CameraNode::capture(const msg::CaptureRequest& request) {
     frame.status = msg::Status::failed;
     frame.reason = e.what();
   }
+}
+
+msg::StereoFrame CameraNode::monitor_frame() {
+  msg::StereoFrame frame;
+  frame.purpose = msg::CapturePurpose::monitor;
+  std::optional<msg::RobotState> robot;
+  {
+    const std::lock_guard lock(mutex_);
+    robot = robot_;
+  }
+  frame.capture_stamp_ns = service::now_ns();
+  // Moving is no reason to skip a frame here: watching the motion is what a monitor is for.
+  if (!robot) {
+    frame.status = msg::Status::failed;
+    frame.reason = "no RobotState from the robot gateway yet";
+  } else {
+    frame.flange_pose = robot->flange_pose;
+    take_images(frame, settings_.stream_stereo, settings_.exposure);
+  }
+  frame.header = runtime_.header();
   return frame;
+}
+
+void CameraNode::stream(const std::stop_token& stop) {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1 / settings_.stream_hz));
+  std::mutex sleeping;
+  auto next = std::chrono::steady_clock::now();
+  while (!stop.stop_requested()) {
+    const auto frame = monitor_frame();
+    if (!stream_out_->write(frame)) {
+      LOG_WARN << "camera_stream frame not written";
+    }
+    // A capture slower than the period (or held up by a request's) delays the next frame
+    // instead of bunching frames up.
+    next = std::max(next + period, std::chrono::steady_clock::now());
+    std::unique_lock lock(sleeping);
+    stream_wake_.wait_until(lock, stop, next, [] { return false; });
+  }
 }
 
 }  // namespace binpick::camera

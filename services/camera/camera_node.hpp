@@ -9,7 +9,9 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "backend.hpp"
 #include "binpick/bus/bus.hpp"
@@ -30,6 +32,10 @@ struct NodeSettings {
   // The multiple of the camera's base exposure a request with exposure 0 gets: the cell data's
   // calibration/camera.yaml, which binpick cell prepare writes.
   double exposure = 1;
+  // > 0: frames at this rate on camera_stream (purpose MONITOR), with the latest RobotState's
+  // pose, moving or not, between the requests' captures; a live backend only.
+  double stream_hz = 0;
+  bool stream_stereo = false;  // both images; else the left one
 };
 
 // Why no frame can be taken with this robot state, or nullopt. `asked_ns`: the request's
@@ -47,6 +53,10 @@ class CameraNode : public service::Node {
  private:
   void on_request(const msg::CaptureRequest& request);
   msg::StereoFrame capture(const msg::CaptureRequest& request);
+  // The backend's images into `frame`, or its failure; one capture at a time.
+  void take_images(msg::StereoFrame& frame, bool stereo, double exposure);
+  msg::StereoFrame monitor_frame();
+  void stream(const std::stop_token& stop);
 
   service::Runtime& runtime_;
   std::unique_ptr<Backend> backend_;
@@ -59,7 +69,11 @@ class CameraNode : public service::Node {
   std::optional<msg::RobotState> robot_;
   std::int64_t robot_received_ns_ = 0;
   bus::Subscriber<msg::RobotState> robot_in_;
-  bus::Subscriber<msg::CaptureRequest> requests_in_;  // last: its thread uses everything above
+  std::mutex backend_mutex_;  // captures of the requests and of the stream, one at a time
+  std::optional<bus::Publisher<msg::StereoFrame>> stream_out_;
+  std::condition_variable_any stream_wake_;
+  bus::Subscriber<msg::CaptureRequest> requests_in_;  // its thread uses everything above
+  std::jthread streamer_;                             // last: stopped and joined first
 };
 
 }  // namespace binpick::camera

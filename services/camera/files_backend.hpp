@@ -23,6 +23,7 @@ class FilesBackend : public Backend {
  public:
   explicit FilesBackend(std::vector<StereoFiles> pairs);
   Images capture(const Eigen::Isometry3d& flange, bool stereo, double exposure) override;
+  bool live() const override { return false; }
 
  private:
   std::vector<StereoFiles> pairs_;

@@ -57,6 +57,9 @@ settings file (every key optional):
   max_state_age_ms: 500      # an older RobotState is not the robot's pose now
   state_wait_ms: 500         # how long a capture waits for a RobotState that allows it
   first_state_wait_ms: 3000  # the same for the first RobotState after a (re)start
+  stream: {rate_hz: 0, stereo: false}  # > 0: free-running frames for monitoring on
+                             # binpick/camera_stream (purpose MONITOR), with the latest
+                             # RobotState's pose, between the requests' captures (sim, v4l2)
 )"};
 
 struct Settings {
@@ -64,6 +67,7 @@ struct Settings {
   std::string folder;
   std::optional<config::Value> folder_value;  // where the folder came from, for errors
   std::vector<camera::StereoFiles> pairs;
+  std::optional<config::Value> stream_value;  // for errors
   camera::V4l2Settings v4l2;
   camera::NodeSettings node;
 };
@@ -73,8 +77,9 @@ constexpr std::array<std::string_view, 3> kBackends = {"sim", "files", "v4l2"};
 Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
-  const auto top = config::load_file(path).as_map(
-      {"backend", "files", "v4l2", "max_state_age_ms", "state_wait_ms", "first_state_wait_ms"});
+  const auto top =
+      config::load_file(path).as_map({"backend", "files", "v4l2", "max_state_age_ms",
+                                      "state_wait_ms", "first_state_wait_ms", "stream"});
   if (const auto v = top.optional("backend"))
     s.backend = static_cast<int>(v->as_choice({kBackends[0], kBackends[1], kBackends[2]}));
   if (const auto v = top.optional("files")) {
@@ -95,6 +100,12 @@ Settings load_settings(const std::string& path) {
       top.get("state_wait_ms", std::int64_t{s.node.state_wait.count()}, 0, 10000));
   s.node.first_state_wait = std::chrono::milliseconds(
       top.get("first_state_wait_ms", std::int64_t{s.node.first_state_wait.count()}, 0, 60000));
+  if (const auto v = top.optional("stream")) {
+    const auto m = v->as_map({"rate_hz", "stereo"});
+    s.node.stream_hz = m.get("rate_hz", 0.0, 0.0, 30.0);
+    s.node.stream_stereo = m.get("stereo", false);
+    s.stream_value = m.optional("rate_hz");
+  }
   return s;
 }
 
@@ -131,6 +142,11 @@ int main(int argc, char** argv) {
     // The folder is checked before anything starts, named where it came from: the settings
     // file's key or the flag (exit 2 either way).
     if (loaded.backend == 1) {
+      if (loaded.node.stream_hz > 0) {
+        loaded.stream_value->fail(
+            "the files backend replays recorded pairs: a stream would take them from the "
+            "requests (stream with sim or v4l2)");
+      }
       try {
         if (loaded.folder.empty()) throw std::invalid_argument("the files backend needs a folder");
         loaded.pairs = camera::find_stereo_pairs(loaded.folder);

@@ -8,9 +8,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
 
+#include "binpick/cell/cell_config.hpp"
 #include "binpick/testing/env.hpp"
 #include "binpick/testing/temp_dir.hpp"
 #include "files_backend.hpp"
+#include "sim_backend.hpp"
 
 using namespace binpick;
 using namespace std::chrono_literals;
@@ -174,6 +176,110 @@ TEST(CameraNode, AnswersCaptureRequestsWithFramesStampedWithTheRobotStatePose) {
   const auto after_motion = request(id++, msg::CapturePurpose::fine);
   EXPECT_EQ(after_motion.status, msg::Status::ok) << after_motion.reason;
   EXPECT_EQ(after_motion.flange_pose, still.flange_pose);
+}
+
+// The monitoring stream: frames at its rate on camera_stream, taken at the latest RobotState's
+// pose while the robot moves too, none on stereo_frame, and a request between them is answered
+// as ever. The sim backend renders a real (empty) bin of a fake binpick-sim's world.
+TEST(CameraNode, StreamsMonitoringFramesAtItsRateBetweenTheRequests) {
+  const int domain = testkit::next_domain();
+  service::CommonOptions options;
+  options.domain = domain;
+  const auto cell = cell::load_cell_config(testkit::source_dir() + "/config/cell.yaml");
+  service::Runtime runtime({.program = "binpick-camera", .service = "camera", .version = "t"},
+                           options, cell, testkit::qos_config());
+  camera::CameraNode node(runtime,
+                          std::make_unique<camera::SimBackend>(runtime.participant(), cell),
+                          {.state_wait = 300ms, .first_state_wait = 300ms, .stream_hz = 5});
+
+  bus::Participant peer({.domain_id = domain, .name = "peers", .qos = testkit::qos_config()});
+  bus::Publisher<msg::RobotState> gateway(peer, bus::topics::robot_state);
+  bus::Publisher<msg::sim::World> sim(peer, bus::topics::sim_world);
+  bus::Publisher<msg::CaptureRequest> sequencer(peer, bus::topics::capture_request);
+  bus::Subscriber<msg::StereoFrame> stream(peer, bus::topics::camera_stream);
+  bus::Subscriber<msg::StereoFrame> frames(peer, bus::topics::stereo_frame);
+  ASSERT_TRUE(stream.wait_for_matched(1, 10s));
+
+  // Before any RobotState: failed frames that say why.
+  std::vector<msg::StereoFrame> seen;
+  for (auto deadline = std::chrono::steady_clock::now() + 10s;
+       seen.empty() && std::chrono::steady_clock::now() < deadline;) {
+    stream.wait_for_data(100ms);
+    for (auto& f : stream.take()) seen.push_back(std::move(f));
+  }
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front().status, msg::Status::failed);
+  EXPECT_NE(seen.front().reason.find("RobotState"), std::string::npos) << seen.front().reason;
+
+  msg::sim::World world;
+  world.header = {.cell_id = "cell-1", .source = "fake-sim"};
+  const auto moving = robot_at(0.64, true);
+  std::vector<msg::StereoFrame> ok;
+  auto first_ok = std::chrono::steady_clock::now();
+  for (auto deadline = std::chrono::steady_clock::now() + 20s;
+       ok.size() < 8 && std::chrono::steady_clock::now() < deadline;) {
+    ASSERT_TRUE(gateway.write(moving));
+    ASSERT_TRUE(sim.write(world));
+    stream.wait_for_data(50ms);
+    for (auto& f : stream.take()) {
+      if (f.status != msg::Status::ok) continue;
+      if (ok.empty()) first_ok = std::chrono::steady_clock::now();
+      ok.push_back(std::move(f));
+    }
+  }
+  ASSERT_EQ(ok.size(), 8u) << "the stream stopped";
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - first_ok).count();
+  // 7 periods of 0.2 s; a render held up by load only delays a frame.
+  EXPECT_GT(seconds, 7 * 0.2 * 0.8);
+  EXPECT_LT(seconds, 7 * 0.2 * 4);
+  for (const auto& f : ok) {
+    EXPECT_EQ(f.purpose, msg::CapturePurpose::monitor);
+    EXPECT_EQ(f.header.request_id, 0u);
+    EXPECT_EQ(f.flange_pose, moving.flange_pose) << "taken while moving, at the latest pose";
+    EXPECT_EQ(f.left.width, static_cast<std::uint32_t>(cell.nominal_rig.left.width));
+    EXPECT_EQ(f.right.width, 0u) << "left only, unless stream_stereo";
+  }
+  EXPECT_TRUE(frames.take().empty()) << "stream frames went out on stereo_frame";
+
+  // A request meanwhile: answered on stereo_frame, at the pose of a state after it (the
+  // gateway's stream, each state stamped as it is written).
+  msg::CaptureRequest r;
+  r.header = {.cell_id = "cell-1",
+              .source = "fake-sequencer",
+              .request_id = 42,
+              .stamp_ns = service::now_ns()};
+  r.purpose = msg::CapturePurpose::fine;
+  std::optional<msg::StereoFrame> answer;
+  for (auto deadline = std::chrono::steady_clock::now() + 10s;
+       !answer && std::chrono::steady_clock::now() < deadline;) {
+    ASSERT_TRUE(gateway.write(robot_at(0.66)));
+    ASSERT_TRUE(sequencer.write(r));
+    frames.wait_for_data(200ms);
+    for (auto& f : frames.take()) {
+      if (f.header.request_id == 42 && f.status == msg::Status::ok) answer = std::move(f);
+    }
+  }
+  ASSERT_TRUE(answer.has_value()) << "no frame for the request while streaming";
+  EXPECT_EQ(answer->purpose, msg::CapturePurpose::fine);
+  EXPECT_EQ(answer->flange_pose, robot_at(0.66).flange_pose);
+  EXPECT_GT(answer->right.width, 0u);
+}
+
+TEST(CameraNode, AStreamFromAReplayIsRefused) {
+  const testkit::TempDir dir;
+  cv::imwrite(dir.path() + "/000_left.png", pattern(1));
+  cv::imwrite(dir.path() + "/000_right.png", pattern(2));
+  service::CommonOptions options;
+  options.domain = testkit::next_domain();
+  service::Runtime runtime(
+      {.program = "binpick-camera", .service = "camera", .version = "t"}, options,
+      cell::load_cell_config(testkit::source_dir() + "/config/cell.yaml"), testkit::qos_config());
+  EXPECT_THROW(
+      camera::CameraNode(
+          runtime, std::make_unique<camera::FilesBackend>(camera::find_stereo_pairs(dir.path())),
+          {.stream_hz = 2}),
+      std::invalid_argument);
 }
 
 }  // namespace

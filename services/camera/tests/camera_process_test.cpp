@@ -226,6 +226,17 @@ TEST(CameraConfig, BadSettingsOrFolderAreOneLineWithExitCode2) {
   EXPECT_NE(r.err.find("f.yaml:2"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("files.folder"), std::string::npos) << r.err;
 
+  // A stream would take the replay's pairs from the requests.
+  dir.write("000_left.png", "");
+  r = run_camera("--config " + dir.write("s.yaml", "backend: files\nfiles: {folder: " +
+                                                       dir.path() + "}\nstream: {rate_hz: 2}\n"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("stream.rate_hz"), std::string::npos) << r.err;
+  r = run_camera("--config " + dir.write("r.yaml", "stream: {rate_hz: 90}\n"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("stream.rate_hz"), std::string::npos) << r.err;
+
   // The prepared camera settings are checked at start-up too.
   std::filesystem::create_directories(dir.path() + "/cell/calibration");
   dir.write("cell/calibration/camera.yaml", "exposure: -3\n");

@@ -16,6 +16,9 @@ namespace topics {
 
 inline constexpr Topic<msg::CaptureRequest> capture_request{"binpick/capture_request", "command"};
 inline constexpr Topic<msg::StereoFrame> stereo_frame{"binpick/stereo_frame", "image"};
+// The camera's optional free-running frames, for monitoring: apart from stereo_frame, so that
+// the vision services never receive them.
+inline constexpr Topic<msg::StereoFrame> camera_stream{"binpick/camera_stream", "image"};
 inline constexpr Topic<msg::Candidates> candidates{"binpick/candidates", "result"};
 inline constexpr Topic<msg::PoseEstimate> pose_estimate{"binpick/pose_estimate", "result"};
 inline constexpr Topic<msg::GraspPlan> grasp_plan{"binpick/grasp_plan", "result"};

@@ -44,7 +44,7 @@ struct Header {
   bool operator==(const Header&) const = default;
 };
 
-enum class CapturePurpose : std::uint32_t { overview, fine, calibration, registration };
+enum class CapturePurpose : std::uint32_t { overview, fine, calibration, registration, monitor };
 enum class Status : std::uint32_t { ok, failed, rejected, busy };
 
 struct CandidateHint {
