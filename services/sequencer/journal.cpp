@@ -95,6 +95,16 @@ Segment segment_from(const json& j) {
   return s;
 }
 
+// One journal line read by `read`; nullopt when it is no JSON or lacks what `read` needs.
+template <class Entry, class Read>
+std::optional<Entry> parse_line(const std::string& line, const Read& read) {
+  try {
+    return read(json::parse(line));
+  } catch (const json::exception&) {
+    return std::nullopt;
+  }
+}
+
 }  // namespace
 
 std::string to_line(const PickEntry& e) {
@@ -111,8 +121,7 @@ std::string to_line(const PickEntry& e) {
 }
 
 std::optional<PickEntry> from_line(const std::string& line) {
-  try {
-    const auto j = json::parse(line);
+  return parse_line<PickEntry>(line, [](const json& j) {
     PickEntry e;
     e.pick_id = j.at("pick").get<std::uint64_t>();
     e.state = j.at("state").get<std::string>();
@@ -122,9 +131,7 @@ std::optional<PickEntry> from_line(const std::string& line) {
     for (const auto& s : j.at("segments")) e.segments.push_back(segment_from(s));
     e.segment = j.at("segment").get<std::size_t>();
     return e;
-  } catch (const json::exception&) {
-    return std::nullopt;
-  }
+  });
 }
 
 std::string to_line(const RunEntry& e) {
@@ -132,16 +139,13 @@ std::string to_line(const RunEntry& e) {
 }
 
 std::optional<RunEntry> run_from_line(const std::string& line) {
-  try {
-    const auto j = json::parse(line);
+  return parse_line<RunEntry>(line, [](const json& j) {
     RunEntry e;
     e.run_id = j.at("run").get<std::uint64_t>();
     e.mode = j.at("mode").get<std::string>();
     e.picked = j.at("picked").get<int>();
     return e;
-  } catch (const json::exception&) {
-    return std::nullopt;
-  }
+  });
 }
 
 PickJournal::PickJournal(std::string path) : path_(std::move(path)) {
