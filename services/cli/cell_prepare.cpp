@@ -740,8 +740,12 @@ FaceRegistration register_face(CellClient& client, const cell::CellConfig& cell,
     }
   }
   if (!out.fine.ok) {
+    std::string features;
+    for (const auto& f : out.fine.features) {
+      if (!f.problem.empty()) features += "; " + f.id + ": " + f.problem;
+    }
     throw PrepareError(name + ": reference registration" + lie.words +
-                       " failed: " + out.fine.reason);
+                       " failed: " + out.fine.reason + features);
   }
   if (!lie.tipped) {
     save_model(data, name, out.fine);

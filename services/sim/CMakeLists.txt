@@ -34,8 +34,8 @@ if(BINPICK_TESTS)
     LABELS integration DOMAINS 1)
   # The real executable, driven over TCP and watched on the bus.
   binpick_add_test(sim_process_test SOURCES tests/sim_process_test.cpp
-    LIBS binpick_sim_world binpick_geometry binpick_process binpick_test_support
-    LABELS integration DOMAINS 1)
+    LIBS binpick_sim_world binpick_cell binpick_geometry binpick_process binpick_test_support
+    LABELS integration DOMAINS 2)
   foreach(vendor IN LISTS BINPICK_VENDORS)
     add_dependencies(sim_process_test.${vendor} binpick-sim.${vendor})
   endforeach()

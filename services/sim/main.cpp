@@ -55,6 +55,8 @@ options (each overrides the settings file):
                         reference-tipped  turned over and tipped onto its rim, as parts lean
                                      on a wall or a neighbour (sim::tipped_over: a hub 49 deg
                                      from upside down, on its flange's rim and its hub's end)
+                        reference-on-edge  stood on its edge, as flat parts stand in a pile
+                                     (sim::on_edge: a rod on a boss and its small eye)
   --lean-deg D        reference-tipped: leaning D degrees (0..90) instead, propped on its
                       rim's lowest point (sim::propped_on_rim), as parts lean steeper on a
                       neighbour; what holds it there is not modelled
@@ -81,7 +83,7 @@ options (each overrides the settings file):
 
 settings file (SI units unless the key says otherwise):
   scene: pile                          # pile, calibration, reference, reference-upside-down,
-                                       # reference-tipped
+                                       # reference-tipped, reference-on-edge
   target: {inner_corners: [11, 8], square_mm: 12}         # the calibration scene's board
   port: 30700
   time_scale: 1
@@ -100,7 +102,14 @@ settings file (SI units unless the key says otherwise):
 Start-up errors exit with status 2 and one line on stderr.
 )";
 
-enum class Scene { pile, calibration, reference, reference_upside_down, reference_tipped };
+enum class Scene {
+  pile,
+  calibration,
+  reference,
+  reference_upside_down,
+  reference_tipped,
+  reference_on_edge
+};
 
 struct Settings {
   Scene scene = Scene::pile;
@@ -133,8 +142,9 @@ void load_settings(const std::string& path, Settings& s) {
   const auto top = file.as_map({"scene", "target", "port", "time_scale", "seed", "error_model",
                                 "workspace", "limits", "home", "gripper", "link_timeout", "world"});
   if (const auto v = top.optional("scene")) {
-    s.scene = static_cast<Scene>(v->as_choice(
-        {"pile", "calibration", "reference", "reference-upside-down", "reference-tipped"}));
+    s.scene = static_cast<Scene>(
+        v->as_choice({"pile", "calibration", "reference", "reference-upside-down",
+                      "reference-tipped", "reference-on-edge"}));
   }
   if (const auto v = top.optional("target")) {
     const auto m = v->as_map({"inner_corners", "square_mm"});
@@ -221,10 +231,12 @@ Settings parse(const std::vector<std::string>& args) {
         s.scene = Scene::reference_upside_down;
       } else if (v == "reference-tipped") {
         s.scene = Scene::reference_tipped;
+      } else if (v == "reference-on-edge") {
+        s.scene = Scene::reference_on_edge;
       } else {
         reader.fail(
-            "--scene: expected pile, calibration, reference, reference-upside-down or "
-            "reference-tipped");
+            "--scene: expected pile, calibration, reference, reference-upside-down, "
+            "reference-tipped or reference-on-edge");
       }
     } else if (reader.is("--target")) {
       const auto& v = reader.value();
@@ -329,10 +341,12 @@ int main(int argc, char** argv) {
         break;
       case Scene::reference:
       case Scene::reference_upside_down:
-      case Scene::reference_tipped: {
+      case Scene::reference_tipped:
+      case Scene::reference_on_edge: {
         const Eigen::Isometry3d lying =
             settings.scene == Scene::reference               ? Eigen::Isometry3d::Identity()
             : settings.scene == Scene::reference_upside_down ? binpick::sim::upside_down(model.mesh)
+            : settings.scene == Scene::reference_on_edge     ? binpick::sim::on_edge(model.mesh)
             : settings.lean ? binpick::sim::propped_on_rim(model.mesh, *settings.lean)
                             : binpick::sim::tipped_over(model.mesh);
         world.emplace(std::move(model), cell.bin,

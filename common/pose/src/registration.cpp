@@ -231,6 +231,7 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
   best.status = vision::PoseStatus::too_few_features;
   best.reason = "no hypothesis tried";
   std::vector<detail::Measured> best_measured;
+  std::size_t best_found = 0;  // features found in the left image by best_measured
   // Hypotheses: the part lying on the floor, turned about its z (within its symmetry) and, when
   // it leans, about the floor's normal, its outline's centre on a grid around the rough
   // position, nearest rings first.
@@ -256,7 +257,15 @@ FineRegistration register_fine_view(const StereoView& view, const geometry::Ster
                                                     base_in_left * part_in_base, scan.circle);
           auto pose = detail::solve(measured, part_features, rig, view.flange_in_base,
                                     Eigen::Isometry3d::Identity(), options.frame);
-          if (detail::better(pose, best)) {
+          // Of hypotheses that all fail, the one that found most is the one to report.
+          const auto found = static_cast<std::size_t>(
+              std::count_if(measured.begin(), measured.end(),
+                            [](const detail::Measured& m) { return m.result.found_left; }));
+          const bool both_fail =
+              pose.status != vision::PoseStatus::ok && best.status != vision::PoseStatus::ok;
+          if (detail::better(pose, best) ||
+              (both_fail && (found > best_found || best_measured.empty()))) {
+            best_found = found;
             best = std::move(pose);
             best_measured = std::move(measured);
           }

@@ -561,6 +561,10 @@ TEST_F(PartPoseTest, RegistrationWithoutThePartFails) {
                                        cell_->cell().bin.pose, rough, "fine_0.yml");
   EXPECT_FALSE(fine.ok);
   EXPECT_NE(fine.reason.find("no turn of the part"), std::string::npos) << fine.reason;
+  // What the hypothesis that found most saw of each feature, for the user to read.
+  EXPECT_NE(fine.reason.find("0 features found in both images"), std::string::npos) << fine.reason;
+  ASSERT_EQ(fine.features.size(), cell_->hub().part.features.size());
+  for (const auto& f : fine.features) EXPECT_FALSE(f.problem.empty()) << f.id;
 }
 
 }  // namespace

@@ -316,6 +316,48 @@ Eigen::Isometry3d propped_on_rim(const Mesh& mesh, double lean) {
   return pose;
 }
 
+Eigen::Isometry3d on_edge(const Mesh& mesh) {
+  if (mesh.vertices.empty()) throw std::invalid_argument("on_edge: empty mesh");
+  constexpr double on_floor = 1e-9;
+  const Eigen::Vector3d com = centre_of_mass(mesh);
+  // A quarter turn about x stands it on its -y side; it then rolls about the floor's y (its
+  // z) over the point it stands on, towards its centre of mass, until that lies above the
+  // span between the points touching the floor (each roll ends on the first point to touch).
+  Eigen::Isometry3d pose(Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitX()));
+  const auto lower = [&] {
+    double lowest = std::numeric_limits<double>::infinity();
+    for (const auto& v : mesh.vertices) lowest = std::min(lowest, (pose * v).z());
+    pose.translation().z() -= lowest;
+  };
+  lower();
+  for (std::size_t roll = 0; roll <= mesh.vertices.size(); ++roll) {
+    double min_x = std::numeric_limits<double>::infinity(), max_x = -min_x;
+    for (const auto& v : mesh.vertices) {
+      const Eigen::Vector3d p = pose * v;
+      if (p.z() > on_floor) continue;
+      min_x = std::min(min_x, p.x());
+      max_x = std::max(max_x, p.x());
+    }
+    const double c = (pose * com).x();
+    if (c >= min_x - on_floor && c <= max_x + on_floor) break;
+    const double side = c > max_x ? 1 : -1;
+    const double pivot = side > 0 ? max_x : min_x;
+    double angle = std::numbers::pi / 2;
+    for (const auto& v : mesh.vertices) {
+      const Eigen::Vector3d p = pose * v;
+      const double out = side * (p.x() - pivot);
+      if (out > on_floor) angle = std::min(angle, std::atan2(p.z(), out));
+    }
+    // Positive about y takes +x down: the far side towards the centre of mass goes down.
+    pose = Eigen::Translation3d(pivot, 0, 0) *
+           Eigen::AngleAxisd(side * angle, Eigen::Vector3d::UnitY()) *
+           Eigen::Translation3d(-pivot, 0, 0) * pose;
+    lower();
+  }
+  pose.translation().head<2>().setZero();
+  return pose;
+}
+
 double lean_from_flat(const Eigen::Isometry3d& pose_on_floor) {
   return std::acos(std::min(1.0, std::abs(pose_on_floor.linear()(2, 2))));
 }

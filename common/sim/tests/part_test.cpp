@@ -280,6 +280,41 @@ TEST(Part, AHubProppedSteeperStandsOnItsFlangesRimAlone) {
   EXPECT_THROW(propped_on_rim(hub.mesh, 2), std::invalid_argument);
 }
 
+TEST(Part, ARodOnEdgeStandsOnABossAndItsSmallEye) {
+  const PartModel rod = make_part_model(load_part(part_path("connecting_rod")));
+  const Eigen::Isometry3d standing = on_edge(rod.mesh);
+  EXPECT_NEAR(lean_from_flat(standing) * 180 / pi, 90, 1e-9);
+  EXPECT_NEAR(standing.translation().head<2>().norm(), 0, 1e-12);
+  // Rolled from the boss's bottom (y -37 at x 0) onto the small eye's (y -15 at x 150).
+  const Eigen::Vector3d axis = standing.linear().col(0);
+  EXPECT_NEAR(std::asin(-axis.z()) * 180 / pi, std::atan2(22, 150) * 180 / pi, 0.05);
+  double lowest = 1;
+  const auto touching = on_floor(rod.mesh, standing, lowest);
+  EXPECT_NEAR(lowest, 0, 1e-12);
+  bool on_boss = false, on_small_eye = false;
+  for (const auto& p : touching) {
+    const Eigen::Vector3d in_part = standing.inverse() * p;
+    // On the outlines' polygons, whose vertices lie up to a chord error outside the circles.
+    on_boss = on_boss || (in_part.head<2>() - Eigen::Vector2d(0, -29) * mm).norm() < 8.1 * mm;
+    on_small_eye =
+        on_small_eye || (in_part.head<2>() - Eigen::Vector2d(150, 0) * mm).norm() < 15.1 * mm;
+  }
+  EXPECT_TRUE(on_boss && on_small_eye);
+  // Its centre of mass above the span it stands on.
+  const Eigen::Vector3d com = standing * rod.mass.centre_of_mass;
+  double min_x = 1, max_x = -1;
+  for (const auto& p : touching) {
+    min_x = std::min(min_x, p.x());
+    max_x = std::max(max_x, p.x());
+  }
+  EXPECT_GT(com.x(), min_x);
+  EXPECT_LT(com.x(), max_x);
+  // A hub stands on its rim, its axis level.
+  const PartModel hub = make_part_model(load_part(part_path("wheel_hub")));
+  EXPECT_NEAR(lean_from_flat(on_edge(hub.mesh)) * 180 / pi, 90, 1e-9);
+  EXPECT_THROW(on_edge(Mesh{}), std::invalid_argument);
+}
+
 TEST(Part, BrakeDiscHolesOpenOnTheHat) {
   const Part disc = load_part(part_path("brake_disc"));
   ASSERT_EQ(disc.features.size(), 12u);

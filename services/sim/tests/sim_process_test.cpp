@@ -13,6 +13,7 @@
 #include <variant>
 
 #include "binpick/bus/bus.hpp"
+#include "binpick/cell/cell_config.hpp"
 #include "binpick/geometry/pose.hpp"
 #include "binpick/process/child.hpp"
 #include "binpick/sim/part.hpp"
@@ -43,12 +44,24 @@ class SimProcess : public ::testing::Test {
     // The simulator finds the shipped part files here when the build tree is outside the
     // source tree; a value set by the caller wins.
     setenv("BINPICK_CONFIG_DIR", (testkit::source_dir() + "/config").c_str(), 0);
+  }
+
+  // Starts binpick-sim with `scene` (its options after the common ones).
+  void start(std::vector<std::string> scene) {
+    std::vector<std::string> args = {"--port",
+                                     "0",
+                                     "--domain",
+                                     std::to_string(domain_),
+                                     "--seed",
+                                     "3",
+                                     "--time-scale",
+                                     "20",
+                                     "--no-error-model",
+                                     "--cell",
+                                     testkit::source_dir() + "/config/cell.yaml"};
+    args.insert(args.end(), scene.begin(), scene.end());
     sim_ = std::make_unique<process::Child>(
-        testkit::binary_path(testkit::peer_vendor(), "bin", "binpick-sim"),
-        std::vector<std::string>{"--port", "0", "--domain", std::to_string(domain_), "--parts",
-                                 std::to_string(kParts), "--seed", "3", "--time-scale", "20",
-                                 "--no-error-model", "--cell",
-                                 testkit::source_dir() + "/config/cell.yaml"});
+        testkit::binary_path(testkit::peer_vendor(), "bin", "binpick-sim"), args);
   }
   ~SimProcess() override {
     if (sim_) sim_->kill_hard();
@@ -101,6 +114,7 @@ class SimProcess : public ::testing::Test {
 };
 
 TEST_F(SimProcess, MovesGraspsAndPlacesAPartAndPublishesTheWorld) {
+  start({"--parts", std::to_string(kParts)});
   const auto port = wait_until_listening();
   ASSERT_NE(port, 0) << "binpick-sim did not start";
   const auto first = wait_for_world([](const msg::sim::World&) { return true; });
@@ -156,6 +170,22 @@ TEST_F(SimProcess, MovesGraspsAndPlacesAPartAndPublishesTheWorld) {
 
   ASSERT_EQ(kill(sim_->pid(), SIGTERM), 0);
   EXPECT_EQ(sim_->wait_exit(10s), 0) << "binpick-sim stops cleanly on SIGTERM";
+}
+
+TEST_F(SimProcess, StandsAReferenceRodOnEdge) {
+  start({"--scene", "reference-on-edge", "--part", "connecting_rod"});
+  ASSERT_NE(wait_until_listening(), 0) << "binpick-sim did not start";
+  const auto world = wait_for_world([](const msg::sim::World&) { return true; });
+  ASSERT_TRUE(world) << "no sim/World sample";
+  ASSERT_EQ(world->parts.size(), 1u);
+  const auto cell = cell::load_cell_config(testkit::source_dir() + "/config/cell.yaml");
+  const Eigen::Isometry3d on_floor =
+      cell.bin.pose.inverse() * geometry::from_msg(world->parts[0].pose);
+  EXPECT_NEAR(sim::lean_from_flat(on_floor) * 180 / std::numbers::pi, 90, 0.01);
+  // Its origin, the big eye's centre, above the boss it stands on (37 mm below it, 8.4 deg).
+  EXPECT_NEAR(on_floor.translation().z(), 0.0366, 0.0005);
+  ASSERT_EQ(kill(sim_->pid(), SIGTERM), 0);
+  EXPECT_EQ(sim_->wait_exit(10s), 0);
 }
 
 }  // namespace

@@ -177,6 +177,12 @@ Eigen::Isometry3d tipped_over(const Mesh& mesh);
 // flange's rim). In the floor's frame, its origin above the floor's origin.
 // std::invalid_argument for a lean outside 0..pi/2.
 Eigen::Isometry3d propped_on_rim(const Mesh& mesh, double lean);
+// The part stood on its edge: turned a quarter about its x axis (its -y side down), then
+// rolled in its own plane until its centre of mass lies above the points it stands on: how a
+// flat part stands in a pile (a connecting rod on a cap bolt boss and its small eye, 8.4
+// degrees from its axis level). In the floor's frame, its origin above the floor's origin.
+// std::invalid_argument for an empty mesh.
+Eigen::Isometry3d on_edge(const Mesh& mesh);
 // The angle between the part's z and the floor's normal, up or down: how far it leans from
 // lying on a face (0 flat or upside down).
 double lean_from_flat(const Eigen::Isometry3d& pose_on_floor);
