@@ -94,9 +94,9 @@ settings file (SI units unless the key says otherwise):
   home: [0.5, 0, 0.9, 1, 0, 0, 0]                          # x y z qx qy qz qw
   gripper: {max_opening: 0.085, stroke_time: 0.3}
   link_timeout: 1
-  # TCP along flange z; a part is grasped with the TCP inside one of its collision boxes grown
-  # by the tolerance, else the part whose origin or a taught grasp of it is nearest the TCP
-  # within the radius.
+  # TCP along flange z; a part is grasped with one of its taught grasps within the tolerance
+  # of the TCP, else with the TCP inside one of its collision boxes grown by the tolerance,
+  # else the part whose origin or a taught grasp of it is nearest the TCP within the radius.
   world: {tool_offset_mm: 200, grasp_tolerance_mm: 5, grasp_radius_mm: 20}
 
 Start-up errors exit with status 2 and one line on stderr.

@@ -125,16 +125,22 @@ bool SimWorld::grip(const protocol::State& state) {
 
 std::optional<int> SimWorld::part_at_tool_centre_point() const {
   const Eigen::Vector3d tcp = tool_centre_point().translation();
-  std::optional<int> inside, near;
+  std::optional<int> taught, inside, near;
+  double taught_distance = config_.grasp_tolerance;
   double inside_distance = std::numeric_limits<double>::infinity();
   double near_distance = config_.grasp_radius;
   for (const WorldPart& p : parts_) {
     const double distance = (p.pose.translation() - tcp).norm();
     // Taught grasps may put the TCP where the part has no material (inside a bore).
-    double near_grasp = distance;
+    double to_grasp = std::numeric_limits<double>::infinity();
     for (const Grasp& g : model_.part.grasps) {
-      near_grasp = std::min(near_grasp, (p.pose * g.pose.translation() - tcp).norm());
+      to_grasp = std::min(to_grasp, (p.pose * g.pose.translation() - tcp).norm());
     }
+    if (to_grasp <= taught_distance) {
+      taught = p.id;
+      taught_distance = to_grasp;
+    }
+    const double near_grasp = std::min(distance, to_grasp);
     if (near_grasp <= near_distance) {
       near = p.id;
       near_distance = near_grasp;
@@ -150,6 +156,9 @@ std::optional<int> SimWorld::part_at_tool_centre_point() const {
       }
     }
   }
+  // The jaws where a part's grasp was taught hold that part, whatever else lies between them
+  // (a rod's eye poking up through the bore they open in); else the part they close in.
+  if (taught) return taught;
   return inside ? inside : near;
 }
 

@@ -4,9 +4,11 @@
 //
 // Grasping, kept simple on purpose: the tool centre point (TCP) is the flange pose times a
 // fixed tool offset (default 0.2 m along flange z, between the jaws). When a close stroke ends,
-// the part held is the one with the TCP inside one of its collision boxes grown by
-// `grasp_tolerance` (the nearest by origin if several); if none, the one whose origin or one
-// of whose taught grasps (config/parts) is nearest the TCP within `grasp_radius`.
+// the part held is the one with one of its taught grasps (config/parts) within
+// `grasp_tolerance` of the TCP (the nearest if several); if none, the one with the TCP inside
+// one of its collision boxes grown by `grasp_tolerance` (the nearest by origin if several); if
+// none, the one whose origin or one of whose taught grasps is nearest the TCP within
+// `grasp_radius`.
 // A held part moves rigidly with the flange. When an open stroke ends, the part leaves the
 // physics world and the rest of the pile settles: outside the bin's footprint it counts as
 // placed; inside, PileWorld cannot take a part back, so it counts as dropped (with a warning).

@@ -24,6 +24,7 @@ using sim::testing::to_pose;
 
 // The shipped part file, from the source tree ctest names (the build tree may be anywhere).
 std::string wheel_hub() { return testkit::source_path("config/parts/wheel_hub.yaml"); }
+std::string connecting_rod() { return testkit::source_path("config/parts/connecting_rod.yaml"); }
 
 // The reference cell's bin: its floor centre 0.65 m in front of the robot.
 Bin cell_bin() {
@@ -335,6 +336,26 @@ TEST(StillScene, TheReferencePartLiesFlatNearTheCentreAndLeavesWhenReleased) {
   EXPECT_FALSE(world.grip(state));
   EXPECT_TRUE(world.parts().empty());
   EXPECT_EQ(world.placed(), 1);
+}
+
+// In a pile a standing rod's small eye may poke up through another's big eye (seed 5 of 20
+// rods): jaws opening in that bore at its taught grasp hold the rod they open in, though the
+// TCP lies in the other's eye ring too.
+TEST(StillScene, TheJawsHoldThePartWhoseTaughtGraspTheyAreAt) {
+  const Bin bin = cell_bin();
+  const auto rod = make_part_model(load_part(connecting_rod()));
+  const auto inside_bore = std::find_if(rod.part.grasps.begin(), rod.part.grasps.end(),
+                                        [](const Grasp& g) { return g.id == "big_eye_inside"; });
+  ASSERT_NE(inside_bore, rod.part.grasps.end());
+  const Eigen::Isometry3d gripped = place_reference_part(bin, 1);
+  // The other's small eye centre 6 mm from the TCP: its ring (10-15 mm out) 4 mm away.
+  const Eigen::Isometry3d other = gripped * Eigen::Translation3d(-0.15 + 0.006, 0, 0);
+  SimWorld world(rod, bin, {other, gripped}, std::nullopt, {});
+  protocol::State state;
+  state.flange = to_pose(flange_for(gripped * inside_bore->pose.translation()));
+  state.gripper = protocol::GripperState::closed;
+  ASSERT_TRUE(world.grip(state));
+  EXPECT_EQ(world.message(0).held_part, world.parts()[1].id);
 }
 
 }  // namespace
