@@ -41,6 +41,7 @@ CellScene::StereoImages CellScene::render_stereo(Renderer& renderer, const geome
   o.exposure *= exposure;
   // The renderer's one highlight setting would wash a printed target's dark squares out.
   if (!boards.empty()) o.specular = 0;
+  o.truth = false;
   StereoImages out;
   o.noise_seed = 2 * seed;
   out.left = renderer.render(rig.left, left_pose, meshes, boards, o).grey;

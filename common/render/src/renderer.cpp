@@ -783,11 +783,17 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
       }
     }
   }
-  gl.draw_truth_pass(projection_from_k(camera.fx, camera.fy, cx, cy, w, h), passes == 0);
-  cv::Mat radiance(h, w, CV_32F), depth(h, w, CV_32F), ids(h, w, CV_16U);
+  if (options.truth || passes == 0) {
+    gl.draw_truth_pass(projection_from_k(camera.fx, camera.fy, cx, cy, w, h), passes == 0);
+  }
+  cv::Mat radiance(h, w, CV_32F), depth, ids;
   gl.read(GL_COLOR_ATTACHMENT0, GL_RED, GL_FLOAT, radiance);
-  gl.read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth);
-  gl.read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_SHORT, ids);
+  if (options.truth) {
+    depth.create(h, w, CV_32F);
+    ids.create(h, w, CV_16U);
+    gl.read(GL_COLOR_ATTACHMENT1, GL_RED, GL_FLOAT, depth);
+    gl.read(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_UNSIGNED_SHORT, ids);
+  }
   if (const GLenum e = glGetError(); e != GL_NO_ERROR) {
     throw std::runtime_error("renderer: GL error " + std::to_string(e));
   }
@@ -796,11 +802,13 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
   cv::Mat radiance_px;
   if (map != nullptr) {
     warp_bilinear(radiance, map->map_x, map->map_y, radiance_px);
-    // Depth and ids of the nearest sample: never a mix of two surfaces.
-    cv::remap(depth, view.depth_m, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
-              cv::BORDER_CONSTANT);
-    cv::remap(ids, view.ids, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
-              cv::BORDER_CONSTANT);
+    if (options.truth) {
+      // Depth and ids of the nearest sample: never a mix of two surfaces.
+      cv::remap(depth, view.depth_m, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
+                cv::BORDER_CONSTANT);
+      cv::remap(ids, view.ids, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
+                cv::BORDER_CONSTANT);
+    }
   } else {
     radiance_px = radiance;
     view.depth_m = depth;

@@ -178,6 +178,28 @@ TEST(Render, DepthAndIdsAreThoseOfTheNearestSurface) {
       << "the nearer surface is brighter (1/r^2)";
 }
 
+// A camera needs its images only: without truth the same grey, no depth or ids, through
+// distortion too, supersampled or not.
+TEST(Render, WithoutTruthTheImageIsTheSameAndNothingElseIsMade) {
+  render::Renderer renderer;
+  const auto square = square_mesh(true);
+  const render::MeshInstance near{&square, Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.4)), 7};
+  for (const double k1 : {0.0, -0.1}) {
+    for (const int k : {1, 4}) {
+      render::RenderOptions options;
+      options.supersampling = k;
+      const auto camera = reference_camera(k1);
+      const auto with = renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, options);
+      options.truth = false;
+      const auto without =
+          renderer.render(camera, Eigen::Isometry3d::Identity(), {near}, {}, options);
+      EXPECT_EQ(cv::norm(with.grey, without.grey, cv::NORM_INF), 0) << "k1 " << k1 << " k " << k;
+      EXPECT_TRUE(without.depth_m.empty() && without.ids.empty()) << "k1 " << k1 << " k " << k;
+      EXPECT_FALSE(with.depth_m.empty() || with.ids.empty());
+    }
+  }
+}
+
 TEST(Render, NearSurfacesHideFarOnesInTheImageToo) {
   render::Renderer renderer;
   auto square = square_mesh(true);

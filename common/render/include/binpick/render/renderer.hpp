@@ -29,6 +29,9 @@ struct RenderOptions {
   double blur_sigma_px = 0;  // Gaussian blur of the final image (lens, focus)
   double noise_sigma = 0;    // Gaussian noise in grey levels
   std::uint64_t noise_seed = 0;
+  // Depth and ids too; without them (a camera's images only) a supersampled frame skips the
+  // pass of its own they take (~1/6 of its time at k = 4).
+  bool truth = true;
 };
 
 // A mesh placed in the world (robot base) frame.
@@ -54,7 +57,8 @@ struct Chessboard {
 std::vector<Eigen::Vector3d> chessboard_corners(const Chessboard& board);
 
 struct RenderedView {
-  cv::Mat grey;     // CV_8UC1
+  cv::Mat grey;  // CV_8UC1
+  // Empty without RenderOptions::truth:
   cv::Mat depth_m;  // CV_32FC1, camera z of the nearest surface; 0 where nothing is hit
   cv::Mat ids;      // CV_16UC1, instance id of the nearest surface; 0 where nothing is hit
 };
