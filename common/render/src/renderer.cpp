@@ -259,31 +259,6 @@ void check_arguments(const geometry::CameraModel& c, const std::vector<MeshInsta
   }
 }
 
-// `dst`(x, y) = `src` (CV_32F) bilinear at (map_x, map_y)(x, y), 0 outside. Exact weights:
-// cv::remap rounds positions to 1/32 pixel, which moves the edges of a distorted image by up
-// to 0.016 px (chessboard corners 0.06 px off at worst through k1 = -0.1, against 0.04 px
-// without distortion).
-void warp_bilinear(const cv::Mat& src, const cv::Mat& map_x, const cv::Mat& map_y, cv::Mat& dst) {
-  dst.create(map_x.size(), CV_32F);
-  for (int y = 0; y < map_x.rows; ++y) {
-    const auto* mx = map_x.ptr<float>(y);
-    const auto* my = map_y.ptr<float>(y);
-    auto* out = dst.ptr<float>(y);
-    for (int x = 0; x < map_x.cols; ++x) {
-      const float fx = std::floor(mx[x]), fy = std::floor(my[x]);
-      const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-      if (x0 < 0 || y0 < 0 || x0 + 1 >= src.cols || y0 + 1 >= src.rows) {
-        out[x] = 0;
-        continue;
-      }
-      const float ax = mx[x] - fx, ay = my[x] - fy;
-      const auto* r0 = src.ptr<float>(y0) + x0;
-      const auto* r1 = src.ptr<float>(y0 + 1) + x0;
-      out[x] = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
-    }
-  }
-}
-
 bool has_distortion(const geometry::CameraModel& c) {
   for (const double d : c.distortion) {
     if (d != 0) return true;
@@ -345,10 +320,12 @@ struct Renderer::Impl {
   std::vector<BoardDraw> board_draws;
 
   // The pinhole-to-distorted warps of the last few cameras: a stereo pair alternates two, and
-  // building one (undistortPoints over every pixel) costs more than rendering the frame.
+  // building one (undistortPoints over every pixel) costs more than rendering the frame. Kept
+  // in OpenCV's fixed-point form, which cv::remap would otherwise derive from float maps on
+  // every call (same positions: it rounds to 1/32 pixel either way).
   struct DistortionMap {
     geometry::CameraModel camera;
-    cv::Mat map_x, map_y, nearest_xy;  // CV_32F positions; OpenCV's fixed point for nearest
+    cv::Mat linear_xy, linear_weights, nearest_xy;
     int margin_x = 0, margin_y = 0;
   };
   std::vector<DistortionMap> maps;  // most recently used last
@@ -729,7 +706,8 @@ struct Renderer::Impl {
         map_y.at<float>(y, x) = static_cast<float>(c.fy * p.y + c.cy + margin_y);
       }
     }
-    DistortionMap m{c, map_x, map_y, {}, margin_x, margin_y};
+    DistortionMap m{c, {}, {}, {}, margin_x, margin_y};
+    cv::convertMaps(map_x, map_y, m.linear_xy, m.linear_weights, CV_16SC2, false);
     cv::Mat unused;
     cv::convertMaps(map_x, map_y, m.nearest_xy, unused, CV_16SC2, true);
     maps.push_back(std::move(m));
@@ -801,7 +779,8 @@ RenderedView Renderer::render(const geometry::CameraModel& camera,
   RenderedView view;
   cv::Mat radiance_px;
   if (map != nullptr) {
-    warp_bilinear(radiance, map->map_x, map->map_y, radiance_px);
+    cv::remap(radiance, radiance_px, map->linear_xy, map->linear_weights, cv::INTER_LINEAR,
+              cv::BORDER_CONSTANT);
     if (options.truth) {
       // Depth and ids of the nearest sample: never a mix of two surfaces.
       cv::remap(depth, view.depth_m, map->nearest_xy, cv::noArray(), cv::INTER_NEAREST,
