@@ -57,8 +57,6 @@ settings file (every key optional; defaults shown):
   surface_target_above_mm: 15      #   and this much more above its top (bright faces)
   unseen_radius_mm: 10             # unmeasured space this near a measured point of something
                                    # else is presumed occupied up to its height (0: off)
-  steep_unseen_radius_mm: 30       #   and this near for approaches beyond steep_tilt_deg,
-                                   #   whose gripper swings far over the neighbours
   clearance_mm: 3                  # every proxy grown by this against every obstacle
   approach_distance_mm: 100        # pre-grasp: back along the approach
   lift_clearance_mm: 50            # the held part's lowest point above the walls' top
@@ -87,26 +85,12 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
                                           std::vector<std::string>& parts) {
   grasp_planner::NodeSettings s;
   if (path.empty()) return s;
-  const auto top = config::load_file(path).as_map({"parts",
-                                                   "others_from_candidates",
-                                                   "rough_margin_mm",
-                                                   "measured_surface",
-                                                   "surface_target_margin_mm",
-                                                   "surface_target_above_mm",
-                                                   "unseen_radius_mm",
-                                                   "steep_unseen_radius_mm",
-                                                   "clearance_mm",
-                                                   "approach_distance_mm",
-                                                   "lift_clearance_mm",
-                                                   "max_tilt_deg",
-                                                   "steep_tilt_deg",
-                                                   "max_vertical_tilt_deg",
-                                                   "border_width_mm",
-                                                   "place",
-                                                   "speeds",
-                                                   "workspace",
-                                                   "max_reach_m",
-                                                   "gripper"});
+  const auto top = config::load_file(path).as_map(
+      {"parts", "others_from_candidates", "rough_margin_mm", "measured_surface",
+       "surface_target_margin_mm", "surface_target_above_mm", "unseen_radius_mm", "clearance_mm",
+       "approach_distance_mm", "lift_clearance_mm", "max_tilt_deg", "steep_tilt_deg",
+       "max_vertical_tilt_deg", "border_width_mm", "place", "speeds", "workspace", "max_reach_m",
+       "gripper"});
   if (const auto v = top.optional("parts")) {
     for (const auto& item : v->as_list()) {
       const std::string name = item.as_string();
@@ -124,8 +108,6 @@ grasp_planner::NodeSettings load_settings(const std::string& path,
   p.surface_target_above =
       top.get("surface_target_above_mm", p.surface_target_above / mm, 0, 100) * mm;
   p.unseen_radius = top.get("unseen_radius_mm", p.unseen_radius / mm, 0, 200) * mm;
-  p.steep_unseen_radius =
-      top.get("steep_unseen_radius_mm", p.steep_unseen_radius / mm, 0, 200) * mm;
   p.clearance = top.get("clearance_mm", p.clearance / mm, 0.1, 100) * mm;
   p.approach_distance = top.get("approach_distance_mm", p.approach_distance / mm, 1, 1000) * mm;
   p.lift_clearance = top.get("lift_clearance_mm", p.lift_clearance / mm, 1, 1000) * mm;

@@ -382,22 +382,14 @@ Plan Planner::plan(const Request& request) const {
 
   const PlannerConfig& c = config_;
   const collision::GripperModel& gripper = c.gripper;
-  collision::Obstacles obstacles(bin_), steep_obstacles(bin_);
+  collision::Obstacles obstacles(bin_);
   obstacles.set_parts(placed);
-  steep_obstacles.set_parts(placed);
-  const auto surface =
+  auto surface =
       surface_of_others(request.surface, model.steps, part_pose, config_.surface_target_margin,
                         config_.surface_target_above, bin_.pose.linear().col(2));
-  const auto with_unseen = [&](double radius) {
-    auto points = surface.others;
-    const auto unseen = presumed_unseen(surface, bin_, kUnseenCell, radius);
-    points.insert(points.end(), unseen.begin(), unseen.end());
-    return points;
-  };
-  obstacles.set_surface(with_unseen(config_.unseen_radius));
-  // Built only when it presumes more than the other.
-  const bool steep_check = config_.steep_unseen_radius > config_.unseen_radius;
-  if (steep_check) steep_obstacles.set_surface(with_unseen(config_.steep_unseen_radius));
+  const auto unseen = presumed_unseen(surface, bin_, kUnseenCell, config_.unseen_radius);
+  surface.others.insert(surface.others.end(), unseen.begin(), unseen.end());
+  obstacles.set_surface(surface.others);
 
   const std::vector<collision::Proxy> monitor = collision::monitor_proxies(gripper);
   // Farthest proxy point from the flange origin: bounds how far any point moves for a turn.
@@ -628,8 +620,6 @@ Plan Planner::plan(const Request& request) const {
         {"on the way to the place", flanges[2], flanges[3], &except_target, &except_target});
     checks.push_back(
         {"on the way down to the place", flanges[3], flanges[4], &except_target, &except_target});
-    const collision::Obstacles& against =
-        steep_check && cand.attempt.criteria.tilt > c.steep_tilt ? steep_obstacles : obstacles;
     std::optional<std::pair<collision::Contact, std::string>> hit;
     for (const Check& check : checks) {
       const double travel = (check.to.translation() - check.from.translation()).norm() +
@@ -641,7 +631,7 @@ Plan Planner::plan(const Request& request) const {
         for (const auto* set : {&monitor, &jaws}) {
           const auto* query = set == &monitor ? check.monitor_query : check.jaw_query;
           for (const auto& proxy : *set) {
-            if (auto contact = against.contact(collision::at(proxy, flange), *query)) {
+            if (auto contact = obstacles.contact(collision::at(proxy, flange), *query)) {
               hit.emplace(*contact, contact->text(proxy.name) + " " + check.where);
               break;
             }

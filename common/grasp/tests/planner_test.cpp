@@ -513,64 +513,6 @@ TEST_F(PlannerTest, UnmeasuredSpaceNextToSomethingTallIsPresumedOccupied) {
   EXPECT_EQ(plan.refusal, Refusal::collision_surface) << plan.reason;
 }
 
-// A steep approach swings the gripper box far over the neighbours. Beside its path stands
-// something tall whose near side the cameras did not measure (a hub on its rim: only its
-// face farther off is), 20 mm from the box: beyond unseen_radius, within steep_unseen_radius.
-TEST_F(PlannerTest, UnmeasuredSpaceBesideASteepApproachIsPresumedOccupied) {
-  Request r;
-  r.part = "wheel_hub";
-  r.pose = in_bin(at(0, 0, 0.065 * std::sin(45 * deg)) * ry(45 * deg));
-  PlannerConfig blind;
-  blind.steep_unseen_radius = 0;
-  const Plan free = planner(blind).plan(r);
-  ASSERT_TRUE(free.ok()) << free.reason;
-  ASSERT_GT(free.criteria.tilt, 40 * deg);
-
-  // The gripper box at the grasp, and the horizontal way back up its approach (u) and across
-  // it (v); how far the box and the open jaws reach across it from the box's centre.
-  const auto& gripper = planner().config().gripper;
-  const Eigen::Isometry3d& flange = free.waypoints[1].flange;
-  const sim::Box box = collision::at(collision::monitor_proxies(gripper).front(), flange);
-  const Eigen::Vector3d up = bin().pose.linear().col(2);
-  const Eigen::Vector3d approach = flange.linear().col(2);
-  const Eigen::Vector3d u = (-approach + approach.dot(up) * up).normalized();
-  const Eigen::Vector3d v = up.cross(u);
-  double half_across = 0;
-  auto proxies = collision::jaw_proxies(gripper, free.waypoints[0].gripper_opening);
-  proxies.push_back(collision::monitor_proxies(gripper).front());
-  for (const auto& proxy : proxies) {
-    const sim::Box b = collision::at(proxy, flange);
-    double reach = std::abs((b.pose.translation() - box.pose.translation()).dot(v));
-    for (int i = 0; i < 3; ++i)
-      reach += std::abs(b.pose.linear().col(i).dot(v)) * b.half_extents[i];
-    half_across = std::max(half_across, reach);
-  }
-  const Eigen::Vector3d tcp = (free.waypoints[1].flange * gripper.tool_offset).translation();
-  // The neighbour's measured face, as high as the box's centre, 20 mm beside the jaws.
-  for (double along = 0.04; along <= 0.14; along += 0.004) {
-    for (const double beside : {0.0, 0.004}) {
-      Eigen::Vector3d p = tcp + along * u + (half_across + 0.02 + beside) * v;
-      p += (box.pose.translation() - p).dot(up) * up;
-      r.surface.push_back(p);
-    }
-  }
-  const Plan unguarded = planner(blind).plan(r);
-  ASSERT_TRUE(unguarded.ok()) << unguarded.reason;
-  EXPECT_GT(unguarded.criteria.tilt, 40 * deg) << "the strip is clear of the box as measured";
-
-  // That approach is refused for the space presumed occupied; one that keeps clear of it
-  // (the flange's rim, from another side) may still be planned.
-  const Plan plan = planner().plan(r);
-  EXPECT_NE(plan.grasp_name, unguarded.grasp_name);
-  bool refused = false;
-  for (const auto& a : plan.attempts) {
-    if (a.grasp == unguarded.grasp && a.rotation == unguarded.rotation && !a.vertical) {
-      refused = a.refusal == Refusal::collision_surface;
-    }
-  }
-  EXPECT_TRUE(refused) << "the steep approach was not refused for the presumed space";
-}
-
 TEST_F(PlannerTest, BeyondTheArmsReachIsRefused) {
   PlannerConfig config;
   config.limits.max_reach = 0.6;  // the grasp's flange is ~0.69 m from the base

@@ -82,14 +82,10 @@ struct PlannerConfig {
   double surface_target_above = 0.015;  // m
   // Where nothing was measured within this of a measured point of something else, the space
   // is presumed occupied up to that point's height (0: off).
-  double unseen_radius = 0.01;  // m
-  // ... and within this for an approach steeper than steep_tilt, whose gripper box swings
-  // far over the neighbours (a hub's bore approached 49 degrees off vertical: ~90 mm aside),
-  // where a part standing on its rim shows the cameras nothing but its neighbours (0: off).
-  double steep_unseen_radius = 0.03;  // m
-  double approach_speed = 0.05;       // m/s, pre-grasp -> grasp
-  double lift_speed = 0.10;           // m/s, grasp -> lift
-  double transit_speed = 0.50;        // m/s, to the pre-grasp, lift -> via -> place
+  double unseen_radius = 0.01;   // m
+  double approach_speed = 0.05;  // m/s, pre-grasp -> grasp
+  double lift_speed = 0.10;      // m/s, grasp -> lift
+  double transit_speed = 0.50;   // m/s, to the pre-grasp, lift -> via -> place
 };
 
 // 1 sigma of the part pose's error, if the estimator knows it.
