@@ -4,6 +4,7 @@ binpick_find_opencv(core imgproc calib3d imgcodecs)
 find_package(Eigen3 REQUIRED)
 binpick_add_library(binpick_pose
   SOURCES src/part_pose.cpp src/registration.cpp src/stereo_features.cpp src/surface_settings.cpp
+    src/face_rim.cpp
   PUBLIC_LIBS binpick_vision binpick_cell binpick_sim binpick_geometry binpick_config Eigen3::Eigen
     opencv::core
   PRIVATE_LIBS binpick_calib opencv::imgproc opencv::calib3d)

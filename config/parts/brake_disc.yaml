@@ -18,8 +18,8 @@ features:
   - {id: hole_3, kind: circle, from: hole, index: 3}
   - {id: hole_4, kind: circle, from: hole, index: 4}
   # Upside down the disc shows its underside, which bore and holes pass through. They lie in
-  # one plane either way up, so no feature tells the faces apart: the patterns do (the top's
-  # models hold the hat's rim, the underside is flat).
+  # one plane either way up, so no feature tells the faces apart: the hat's rim does (upright,
+  # the hat steps down to the friction ring there; the underside is flat).
   - {id: bore_bottom, kind: circle, from: bore, face: bottom}
   - {id: hole_0_bottom, kind: circle, from: hole, index: 0, face: bottom}
   - {id: hole_1_bottom, kind: circle, from: hole, index: 1, face: bottom}

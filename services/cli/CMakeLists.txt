@@ -30,7 +30,7 @@ if(BINPICK_TESTS)
     LIBS binpick_test_support binpick_cell binpick_service LABELS unit DOMAINS 4)
   target_include_directories(health_test_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   binpick_add_test(cell_prepare_cli_test SOURCES tests/cell_prepare_cli_test.cpp
-    LIBS binpick_test_support LABELS unit)
+    LIBS binpick_test_support LABELS unit DOMAINS 1)
   # The whole preparatory stage on the simulated cell: binpick starts this flavour's sim,
   # gateway and camera itself.
   binpick_add_test(cell_prepare_test SOURCES tests/cell_prepare_test.cpp
@@ -48,7 +48,7 @@ if(BINPICK_TESTS)
       BINPICK_EVAL_DATA=${CMAKE_BINARY_DIR}/e2e/cell-data)
   endforeach()
   foreach(vendor IN LISTS BINPICK_VENDORS)
-    add_dependencies(cell_prepare_cli_test.${vendor} binpick.${vendor})
+    add_dependencies(cell_prepare_cli_test.${vendor} binpick.${vendor} binpick-sim.${vendor})
     add_dependencies(cell_prepare_test.${vendor} binpick.${vendor} binpick-sim.${vendor}
       binpick-robot-gateway.${vendor} binpick-camera.${vendor})
   endforeach()

@@ -79,12 +79,24 @@ std::optional<int> CellProcess::stop(std::chrono::milliseconds grace) {
   return code;
 }
 
+std::vector<std::string> settings_beside(const std::string& cell_file, const std::string& service) {
+  const auto settings = std::filesystem::path(cell_file).parent_path() / (service + ".yaml");
+  if (!std::filesystem::is_regular_file(settings)) return {};
+  return {"--config", settings.string()};
+}
+
 SimCell::SimCell(const SimCellOptions& o) {
   const std::vector<std::string> common = {
       "--cell", o.cell_file, "--domain", std::to_string(o.domain), "--log-level", o.log_level};
   std::vector<std::string> sim_args = common;
   sim_args.insert(sim_args.end(), {"--port", "0"});
   sim_args.insert(sim_args.end(), o.sim_args.begin(), o.sim_args.end());
+  const auto with_settings = [&](std::vector<std::string> args, const std::string& service) {
+    const auto settings = settings_beside(o.cell_file, service);
+    args.insert(args.end(), settings.begin(), settings.end());
+    return args;
+  };
+  sim_args = with_settings(sim_args, "sim");
   auto& sim = *processes_.emplace_back(std::make_unique<CellProcess>("binpick-sim", sim_args));
   const std::string listening = "listening on 127.0.0.1:";
   const auto line = sim.wait_for_prefix(listening, o.start_timeout);
@@ -94,11 +106,13 @@ SimCell::SimCell(const SimCellOptions& o) {
   gateway_args.insert(gateway_args.end(),
                       {"--controller", "127.0.0.1:" + port, "--journal",
                        (o.work_dir / ("gateway-" + port + ".journal")).string()});
-  processes_.emplace_back(std::make_unique<CellProcess>("binpick-robot-gateway", gateway_args));
+  processes_.emplace_back(std::make_unique<CellProcess>(
+      "binpick-robot-gateway", with_settings(gateway_args, "robot-gateway")));
 
   std::vector<std::string> camera_args = common;
   camera_args.insert(camera_args.end(), {"--backend", "sim"});
-  processes_.emplace_back(std::make_unique<CellProcess>("binpick-camera", camera_args));
+  processes_.emplace_back(
+      std::make_unique<CellProcess>("binpick-camera", with_settings(camera_args, "camera")));
 }
 
 SimCell::~SimCell() { stop(); }

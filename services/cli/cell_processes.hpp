@@ -18,6 +18,10 @@ namespace binpick::cli {
 // build/<vendor>/bin/<name>: the directory of the running binpick.
 std::filesystem::path cell_executable(const std::string& name);
 
+// A site's settings for one of the cell's executables ("sim", "robot-gateway", "camera", ...)
+// sit beside its cell file as <service>.yaml: their --config arguments, or none.
+std::vector<std::string> settings_beside(const std::string& cell_file, const std::string& service);
+
 // A command line: the executable's path and its arguments.
 struct Command {
   std::string path;

@@ -264,9 +264,9 @@ std::vector<std::string> service_args(const std::string& service, const CellRunO
     a.insert(a.end(), {"--part", o.part, "--parts", std::to_string(o.parts), "--seed",
                        std::to_string(o.seed), "--time-scale", fixed(o.time_scale, 6), "--port",
                        std::to_string(sim_port)});
-    return a;
+  } else {
+    a.insert(a.end(), {"--data", data.string()});
   }
-  a.insert(a.end(), {"--data", data.string()});
   if (service == "robot-gateway") {
     a.insert(a.end(), {"--journal", (data / "journal" / "robot-gateway.journal").string()});
     if (cell.controller.sim) {
@@ -280,9 +280,8 @@ std::vector<std::string> service_args(const std::string& service, const CellRunO
     }
   }
   if (service == "camera" && cell.controller.sim) a.insert(a.end(), {"--backend", "sim"});
-  // A site's settings for a service sit beside its cell file: <service>.yaml.
-  const auto settings = fs::path(cell_path).parent_path() / (service + ".yaml");
-  if (fs::is_regular_file(settings)) a.insert(a.end(), {"--config", settings.string()});
+  const auto settings = settings_beside(cell_path, service);
+  a.insert(a.end(), settings.begin(), settings.end());
   return a;
 }
 

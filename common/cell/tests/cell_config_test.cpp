@@ -4,7 +4,10 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <vector>
 
+#include "binpick/config/config.hpp"
 #include "binpick/testing/source_tree.hpp"
 #include "binpick/testing/temp_dir.hpp"
 
@@ -13,6 +16,7 @@ using namespace binpick;
 namespace {
 
 std::string shipped() { return testkit::source_path("config/cell.yaml"); }
+std::string brake_disc_cell() { return testkit::source_path("config/brake-disc-cell/cell.yaml"); }
 
 std::string message_of(const std::string& text) {
   try {
@@ -46,27 +50,60 @@ TEST(CellConfig, ShippedFileIsTheReferenceCell) {
 }
 
 TEST(CellConfig, OverviewCameraLooksDownAtTheBinCentre) {
-  const auto cell = cell::load_cell_config(shipped());
-  const auto camera = cell::overview_camera_pose(cell);
-  const Eigen::Vector3d floor_centre = cell.bin.pose.translation();
-  const Eigen::Vector3d in_camera = camera.inverse() * floor_centre;
-  EXPECT_NEAR(in_camera.x(), 0, 1e-12);
-  EXPECT_NEAR(in_camera.y(), 0, 1e-12);
-  EXPECT_NEAR(in_camera.z(), 1.4, 1e-12);
-  const auto& c = cell.nominal_rig.left;
-  // The whole bin is in view (DESIGN §7): its inner corners project inside the image.
-  for (const double sx : {-1.0, 1.0}) {
-    for (const double sy : {-1.0, 1.0}) {
-      const Eigen::Vector3d corner =
-          cell.bin.pose *
-          Eigen::Vector3d(sx * cell.bin.inner_size_x / 2, sy * cell.bin.inner_size_y / 2, 0);
-      const auto p = geometry::project(c, camera.inverse() * corner);
-      EXPECT_GT(p.x(), 0);
-      EXPECT_LT(p.x(), c.width - 1);
-      EXPECT_GT(p.y(), 0);
-      EXPECT_LT(p.y(), c.height - 1);
+  for (const auto& [file, height] : {std::pair{shipped(), 1.4}, {brake_disc_cell(), 2.1}}) {
+    SCOPED_TRACE(file);
+    const auto cell = cell::load_cell_config(file);
+    const auto camera = cell::overview_camera_pose(cell);
+    const Eigen::Vector3d floor_centre = cell.bin.pose.translation();
+    const Eigen::Vector3d in_camera = camera.inverse() * floor_centre;
+    EXPECT_NEAR(in_camera.x(), 0, 1e-12);
+    EXPECT_NEAR(in_camera.y(), 0, 1e-12);
+    EXPECT_NEAR(in_camera.z(), height, 1e-12);
+    const auto& c = cell.nominal_rig.left;
+    // The whole bin is in view (DESIGN §7): its inner corners project inside the image.
+    for (const double sx : {-1.0, 1.0}) {
+      for (const double sy : {-1.0, 1.0}) {
+        const Eigen::Vector3d corner =
+            cell.bin.pose *
+            Eigen::Vector3d(sx * cell.bin.inner_size_x / 2, sy * cell.bin.inner_size_y / 2, 0);
+        const auto p = geometry::project(c, camera.inverse() * corner);
+        EXPECT_GT(p.x(), 0);
+        EXPECT_LT(p.x(), c.width - 1);
+        EXPECT_GT(p.y(), 0);
+        EXPECT_LT(p.y(), c.height - 1);
+      }
     }
   }
+}
+
+// The disc cell's bin lies below the robot's base: the sim, the gateway and the planner beside
+// its cell file share one workspace, which holds the overview pose and reaches the bin floor.
+TEST(CellConfig, TheBrakeDiscCellsServicesShareAWorkspaceThatHoldsTheOverviewAndTheFloor) {
+  const auto cell = cell::load_cell_config(brake_disc_cell());
+  EXPECT_DOUBLE_EQ(cell.bin.inner_size_x, 0.8);
+  EXPECT_DOUBLE_EQ(cell.bin.inner_size_y, 0.6);
+  const auto dir = std::filesystem::path(brake_disc_cell()).parent_path();
+  std::vector<double> workspace;
+  for (const char* service : {"sim", "robot-gateway", "grasp-planner"}) {
+    SCOPED_TRACE(service);
+    const auto top = config::load_file((dir / (std::string(service) + ".yaml")).string())
+                         .as_map({"workspace"})
+                         .required("workspace")
+                         .as_map({"min", "max"});
+    auto both = top.required("min").as_numbers(3, -100, 100);
+    const auto max = top.required("max").as_numbers(3, -100, 100);
+    both.insert(both.end(), max.begin(), max.end());
+    if (workspace.empty()) workspace = both;
+    EXPECT_EQ(both, workspace);
+  }
+  const Eigen::Vector3d flange =
+      (cell::overview_camera_pose(cell) * cell.nominal_rig.left_in_flange.inverse()).translation();
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GE(flange[i], workspace[i]);
+    EXPECT_LE(flange[i], workspace[3 + i]);
+  }
+  // A part on the floor is taken with the flange 200 mm (the tool) above it.
+  EXPECT_LT(workspace[2], cell.bin.pose.translation().z() + 0.2);
 }
 
 TEST(CellConfig, MinimalFileTakesDefaults) {

@@ -10,6 +10,7 @@
 
 #include "binpick/calib/calib_io.hpp"
 #include "binpick/config/config.hpp"
+#include "binpick/pose/face_rim.hpp"
 #include "binpick/vision/triangulation.hpp"
 #include "stereo_features.hpp"
 
@@ -24,6 +25,12 @@ constexpr double kMatchPredictionMarginPx = 10;
 constexpr double kMatchPredictionCoverage = 0.5;
 // Features of the two faces closer than this are one place of the part.
 constexpr double kSamePlace = 1e-4;  // [m]
+// Face rims of radii closer than this lie in one outline: neither tells the faces apart.
+constexpr double kRimsApart = 5e-3;  // [m]
+// The inner rim's edge along this share of it: its face looks up; along at most the other:
+// it is plain face, the other face looks up; between, the rim does not tell.
+constexpr double kRimShown = 0.35;
+constexpr double kRimPlain = 0.15;
 
 cv::Rect square_roi(const Eigen::Vector2d& centre, double radius, const cv::Size& image) {
   const int r = static_cast<int>(std::ceil(radius));
@@ -208,6 +215,13 @@ PartPoseEstimator::PartPoseEstimator(sim::PartModel part, cell::PartRegistration
       faces_told_by_features_(
           std::any_of(part_.part.features.begin(), part_.part.features.end(),
                       [&](const sim::Feature& f) { return tells_faces_apart(part_.part, f.id); })) {
+  const auto top = sim::face_rim(part_.part, sim::Face::top);
+  const auto bottom = sim::face_rim(part_.part, sim::Face::bottom);
+  if (!faces_told_by_features_ && top && bottom &&
+      std::abs(top->radius - bottom->radius) > kRimsApart) {
+    inner_rim_ = top->radius < bottom->radius ? std::pair{sim::Face::top, *top}
+                                              : std::pair{sim::Face::bottom, *bottom};
+  }
   if (models_.empty()) throw vision::VisionError("registration: no fine model");
   if (models_.size() != registration_.fine_models.size()) {
     throw vision::VisionError("registration: " + std::to_string(registration_.fine_models.size()) +
@@ -466,12 +480,26 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
     const bool this_face = tells_apart(chosen.pose);
     const bool other_face = tells_apart(other.pose);
     // A part no feature of which tells the faces apart (a brake disc's bore and holes lie in
-    // one plane either way up) lies with the face both the overview's model and the fine
-    // model showed. (A hub whose bore was not found is not guessed: its models, mostly of the
-    // hole circle, then agree on the wrong face as often.)
+    // one plane either way up) lies with the face its inner rim shows (the disc's hat, whose
+    // edge only an upright disc has there), else with the face both the overview's model and
+    // the fine model showed; in a pile those agreed on the wrong face for 15 of 59 discs, the
+    // rim for none (binpick eval bins, config/brake-disc-cell, 5 bins of 12). (A hub whose bore
+    // was not found is not guessed: its models, mostly of the hole circle, then agree on the
+    // wrong face as often.)
     const bool models_agree =
         !faces_told_by_features_ && hint.face && *hint.face == face_seen(chosen.pose.in_camera);
-    if (other_face && !this_face) {
+    const auto rim_face = [&]() -> std::optional<sim::Face> {
+      if (!inner_rim_ || other.pose.status != vision::PoseStatus::ok) return std::nullopt;
+      const auto& [face, rim] = *inner_rim_;
+      const auto& shows = face_seen(chosen.pose.in_camera) == face ? chosen : other;
+      const auto share = rim_edge_share(view.left, rig.left, shows.pose.in_camera, rim);
+      if (!share || (*share > kRimPlain && *share < kRimShown)) return std::nullopt;
+      return *share >= kRimShown ? face
+                                 : (face == sim::Face::top ? sim::Face::bottom : sim::Face::top);
+    }();
+    if (rim_face) {
+      if (face_seen(chosen.pose.in_camera) != *rim_face) chosen = std::move(other);
+    } else if (other_face && !this_face) {
       chosen = std::move(other);
     } else if (this_face == other_face && (this_face || !models_agree)) {
       ambiguity = "face ambiguous: the top face fits with " +

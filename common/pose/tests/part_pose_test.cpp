@@ -15,6 +15,7 @@
 #include <iostream>
 #include <numbers>
 
+#include "binpick/pose/face_rim.hpp"
 #include "binpick/vision/stereo_surface.hpp"
 #include "rendered_cell.hpp"
 
@@ -108,6 +109,58 @@ bool whole_in_both(const geometry::StereoRig& rig, double radius, double distanc
     }
   }
   return true;
+}
+
+// A brake disc's bore and holes fit either face; its hat's rim does not. Upright, the image
+// steps along the rim where the hat meets the friction ring; upside down, the same circle (the
+// top-face pose its features give) lies on the plain underside.
+TEST(FaceRim, TheDiscsHatRimShowsOnlyWhenItLiesUpright) {
+  Cell cell;
+  const auto disc =
+      sim::make_part_model(sim::load_part(config::default_config_path("parts/brake_disc.yaml")));
+  const auto hat = sim::face_rim(disc.part, sim::Face::top);
+  const auto underside = sim::face_rim(disc.part, sim::Face::bottom);
+  ASSERT_TRUE(hat && underside);
+  EXPECT_NEAR(hat->radius, 0.080, 1e-9);
+  EXPECT_NEAR(hat->centre.z(), 0.067, 1e-9);
+  EXPECT_NEAR(underside->radius, 0.140, 1e-9);
+  EXPECT_NEAR(underside->centre.z(), 0, 1e-9);
+  EXPECT_FALSE(sim::face_rim(
+      sim::load_part(config::default_config_path("parts/connecting_rod.yaml")), sim::Face::top));
+
+  std::uint64_t seed = 70;
+  for (const auto& [x, y, turn_deg] :
+       {std::array{0.0, 0.0, 0.0}, {0.04, -0.03, 40.0}, {-0.05, 0.02, 75.0}}) {
+    const Eigen::Isometry3d upright = on_floor(cell, x, y, turn_deg);
+    const Eigen::Isometry3d flipped =
+        cell.cell().bin.pose * Eigen::Translation3d(x, y, 0.067) *
+        Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(turn_deg * kDeg, Eigen::Vector3d::UnitZ());
+    const Eigen::Isometry3d flange =
+        cell.flange_above(cell.cell().bin.pose * Eigen::Vector3d(x, y, 0.067), 0.62);
+    const Eigen::Isometry3d base_in_left = (flange * cell.calibrated().left_in_flange).inverse();
+    for (const auto& truth : {upright, flipped}) {
+      const auto view = cell.render(flange, {{&disc, truth}}, ++seed);
+      const auto share =
+          rim_edge_share(view.left, cell.calibrated().left, base_in_left * upright, *hat);
+      ASSERT_TRUE(share);
+      std::cout << (truth.linear()(2, 2) > 0 ? "upright" : "upside down") << " at " << x << ", "
+                << y << ": the hat's rim steps along " << *share * 100 << " % of it\n";
+      if (truth.linear()(2, 2) > 0) {
+        EXPECT_GT(*share, 0.45);  // the hat and the ring look alike in places
+      } else {
+        EXPECT_LT(*share, 0.1);
+      }
+    }
+  }
+
+  const auto view = cell.render(cell.flange_above(cell.cell().bin.pose.translation()), {}, 1);
+  const Eigen::Isometry3d far_aside = Eigen::Isometry3d(Eigen::Translation3d(2, 0, 0.5));
+  EXPECT_FALSE(rim_edge_share(view.left, cell.calibrated().left, far_aside, *hat));
+  EXPECT_THROW(rim_edge_share(cv::Mat(), cell.calibrated().left, far_aside, *hat),
+               std::invalid_argument);
+  EXPECT_THROW(rim_edge_share(view.left, cell.calibrated().left, far_aside, sim::Rim{}),
+               std::invalid_argument);
 }
 
 TEST(FineViewDistance, IsTheNearestThatSeesEveryFeatureInBothImages) {
@@ -462,9 +515,11 @@ TEST_F(PartPoseTest, TheTippedOverPartIsMeasuredAlongItsFace) {
   EXPECT_EQ(model_face(tipped.registered), sim::Face::bottom);
 }
 
-// Without the bore both faces show five coplanar holes on a circle: either face fits, and the
-// fine search says so rather than guess (upright or upside down).
-TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguousUnlessBothModelsShowOne) {
+// Without the bore both faces show five coplanar holes on a circle: either face fits. The hub's
+// rim (its Ø 70 mm hub on the Ø 130 mm flange) still tells them apart; a part without it (here
+// the same estimator on a flat flange) is not guessed: the fine search says so (upright or
+// upside down) unless the overview's model shows the face the fine model does.
+TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreToldByTheRimOrAmbiguousUnlessBothModelsShowOne) {
   ASSERT_TRUE(fine_->ok) << fine_->reason;
   const auto is_bore = [](const std::string& id) { return id.rfind("bore", 0) == 0; };
   auto part = cell_->hub().part;
@@ -473,7 +528,9 @@ TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguousUnlessBothModelsShowOne
   for (auto& m : r.fine_models) {
     std::erase_if(m.features, [&](const cell::FeatureInModel& f) { return is_bore(f.id); });
   }
-  PartPoseEstimator estimator(sim::make_part_model(part), r, models());
+  PartPoseEstimator with_rim(sim::make_part_model(part), r, models());
+  std::get<sim::SteppedDisc>(part.shape).steps.resize(1);
+  PartPoseEstimator flat(sim::make_part_model(part), r, models());
   const Eigen::Isometry3d poses[] = {on_floor(*cell_, 0.05, 0.02, 30),
                                      upside_down(*cell_, -0.04, -0.03, 100)};
   std::uint64_t seed = 50;
@@ -482,20 +539,25 @@ TEST_F(PartPoseTest, FacesNoFeatureTellsApartAreAmbiguousUnlessBothModelsShowOne
     const Eigen::Vector3d hint =
         cell_->cell().bin.pose * Eigen::Vector3d(floor.x() + 0.005, floor.y(), 0);
     const auto view = cell_->render(cell_->flange_above(hint), {{&cell_->hub(), truth}}, ++seed);
-    const auto result = estimator.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+    const bool upright = truth.linear()(2, 2) > 0;
+    const auto told = with_rim.estimate(view, cell_->calibrated(), {hint, std::nullopt});
+    ASSERT_TRUE(told.ok) << told.reason;
+    EXPECT_LT((told.object.in_base.translation() - truth.translation()).norm(), 1e-3);
+    EXPECT_LT(rotation_error_deg(truth, told.object.in_base, 5), 0.5);  // holes only
+
+    const auto result = flat.estimate(view, cell_->calibrated(), {hint, std::nullopt});
     EXPECT_FALSE(result.ok);
     EXPECT_EQ(result.reason.rfind("face ambiguous", 0), 0U) << result.reason;
     // The overview's face decides when the fine model (here one of the top face) shows the
     // same: the upright part is measured; for the one upside down they disagree.
-    const bool upright = truth.linear()(2, 2) > 0;
-    const auto hinted = estimator.estimate(view, cell_->calibrated(),
-                                           {.position_in_base = hint,
-                                            .angle = std::nullopt,
-                                            .face = upright ? sim::Face::top : sim::Face::bottom});
+    const auto hinted = flat.estimate(view, cell_->calibrated(),
+                                      {.position_in_base = hint,
+                                       .angle = std::nullopt,
+                                       .face = upright ? sim::Face::top : sim::Face::bottom});
     EXPECT_EQ(hinted.ok, upright) << hinted.reason;
     if (upright) {
       EXPECT_LT((hinted.object.in_base.translation() - truth.translation()).norm(), 1e-3);
-      EXPECT_LT(rotation_error_deg(truth, hinted.object.in_base, 5), 0.5);  // holes only
+      EXPECT_LT(rotation_error_deg(truth, hinted.object.in_base, 5), 0.5);
     } else {
       EXPECT_EQ(hinted.reason.rfind("face ambiguous", 0), 0U) << hinted.reason;
     }

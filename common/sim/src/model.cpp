@@ -466,6 +466,15 @@ double taught_face_radius(const Part& part, Face face) {
   return radius;
 }
 
+std::optional<Rim> face_rim(const Part& part, Face face) {
+  const auto* disc = std::get_if<SteppedDisc>(&part.shape);
+  if (!disc) return std::nullopt;
+  if (face == Face::bottom) return Rim{Eigen::Vector3d::Zero(), disc->steps.front().diameter / 2};
+  double height = 0;
+  for (const Step& s : disc->steps) height += s.height;
+  return Rim{Eigen::Vector3d(0, 0, height), disc->steps.back().diameter / 2};
+}
+
 PartModel make_part_model(Part part) {
   PartModel model;
   model.mesh = make_mesh(part);

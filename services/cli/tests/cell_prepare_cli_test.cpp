@@ -60,6 +60,22 @@ TEST(CellPrepareCli, ABadCellFileIsOneLineNamingFileLineAndKey) {
   expect_one_line(prepare("--config " + dir.path() + "/none.yaml"), "none.yaml");
 }
 
+// A site's settings for binpick-sim, the gateway and the camera sit beside the cell file:
+// prepare starts them with those (a bad one stops binpick-sim, which names it).
+TEST(CellPrepareCli, TheSettingsBesideTheCellFileReachTheSimulatedCell) {
+  const testkit::TempDir dir;
+  std::ifstream in(cell_file());
+  std::stringstream cell;
+  cell << in.rdbuf();
+  const auto file = dir.write("cell.yaml", cell.str());
+  dir.write("sim.yaml", "workspace: {min: [-1, -1, 0], max: [1, 1]}\n");
+  const auto r = prepare("--config " + file + " --data " + dir.path() + "/data --domain " +
+                         std::to_string(testkit::next_domain()));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(dir.path() + "/sim.yaml:1: workspace.max"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("binpick-sim ended"), std::string::npos) << r.err;
+}
+
 TEST(CellPrepareCli, AnUnknownPartNamesItsFile) {
   const testkit::TempDir dir;
   expect_one_line(

@@ -35,6 +35,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "binpick/cell/cell_data.hpp"
@@ -183,6 +184,9 @@ class PartPoseEstimator {
   std::vector<vision::PartFeature> part_features_;
   int symmetry_ = 1;                     // of the features about the part's z (feature_symmetry)
   bool faces_told_by_features_ = false;  // some feature tells the faces apart (the hub's bore)
+  // Else, the face whose rim lies inside the other's outline (the brake disc's hat), if any:
+  // an edge along it shows that face looks up (face_rim.hpp).
+  std::optional<std::pair<sim::Face, sim::Rim>> inner_rim_;
   vision::ShapeMatcher matcher_;
 };
 

@@ -159,6 +159,15 @@ Eigen::Vector3d taught_face_centre(const Part& part, Face face = Face::top);
 // The radius about taught_face_centre (in the part's xy plane) within which all of the face's
 // features lie, their circles whole: what a fine view must see of the part.
 double taught_face_radius(const Part& part, Face face = Face::top);
+// The outline of a face as a view along its normal sees it: for a stepped disc, the rim of
+// its top step (top face) or of its bottom step (bottom face), a circle about the part's axis
+// in that step's face; nullopt for a rod. A brake disc's hat rim lies inside its underside's
+// outline, on plain face: an edge there shows which face looks up.
+struct Rim {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // in the part frame
+  double radius = 0;
+};
+std::optional<Rim> face_rim(const Part& part, Face face);
 // Turns the part over about its x axis: the frame in which its bottom face looks up (+z).
 Eigen::Isometry3d turned_over_about_x();
 // The part turned over onto its top (its highest point on the floor): in the floor's frame (z
