@@ -170,7 +170,9 @@ options of cell run (after binpick cell prepare):
   collision or the timeout stopped it, 2 a setup error
 
 options of cell prepare:
-  --config FILE     the cell (default config/cell.yaml of this installation)
+  --config FILE     the cell (default config/cell.yaml of this installation); binpick-sim,
+                    the robot gateway and the camera read <service>.yaml beside it, if any
+                    (sim.yaml, robot-gateway.yaml, camera.yaml)
   --data DIR        the cell data folder to write (default: the cell file's data_folder):
                     calibration/stereo.yaml, hand_eye.yaml, captures/ (every station's pair
                     and flange pose, for binpick calibrate), camera.yaml (the exposure at

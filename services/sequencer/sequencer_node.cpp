@@ -6,6 +6,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <opencv2/imgcodecs.hpp>
 
 #include "binpick/calib/calib_io.hpp"
@@ -83,6 +84,42 @@ void emit_candidate(YAML::Emitter& y, const msg::Candidate& c) {
   y << YAML::Key << "face_normal" << YAML::Value;
   emit_vector(y, c.face_normal);
   y << YAML::EndMap;
+}
+
+const char* kind_name(msg::WaypointKind k) {
+  switch (k) {
+    case msg::WaypointKind::pre_grasp:
+      return "pre_grasp";
+    case msg::WaypointKind::grasp:
+      return "grasp";
+    case msg::WaypointKind::lift:
+      return "lift";
+    case msg::WaypointKind::place:
+      return "place";
+    case msg::WaypointKind::via:
+      return "via";
+  }
+  return "?";
+}
+
+const char* gripper_name(msg::GripperAction g) {
+  switch (g) {
+    case msg::GripperAction::none:
+      return "none";
+    case msg::GripperAction::open:
+      return "open";
+    case msg::GripperAction::close:
+      return "close";
+  }
+  return "?";
+}
+
+// One point a line, "x y z" in metres (base frame): what point-cloud tools read as .xyz.
+bool write_xyz(const std::filesystem::path& path, const std::vector<msg::Vector3>& points) {
+  std::ofstream out(path);
+  out << std::setprecision(9);
+  for (const auto& p : points) out << p.x << ' ' << p.y << ' ' << p.z << '\n';
+  return static_cast<bool>(out);
 }
 
 const char* status_name(msg::Status s) {
@@ -341,6 +378,13 @@ void SequencerNode::save(const FailedAttempt& f) {
     images.push_back("overview.png");
   if (fine && write_png(folder / "left.png", fine->left)) images.push_back("left.png");
   if (fine && write_png(folder / "right.png", fine->right)) images.push_back("right.png");
+  // What the planner kept the gripper out of: the overview's surface and this view's.
+  std::vector<std::string> surfaces;
+  if (write_xyz(folder / "overview_surface.xyz", f.overview_surface)) {
+    surfaces.push_back("overview_surface.xyz");
+  }
+  if (f.pose && write_xyz(folder / "surface.xyz", f.pose->surface))
+    surfaces.push_back("surface.xyz");
 
   YAML::Emitter y;
   y << YAML::BeginMap;
@@ -350,6 +394,7 @@ void SequencerNode::save(const FailedAttempt& f) {
   y << YAML::Key << "overview_request_id" << YAML::Value << f.overview_request_id;
   y << YAML::Key << "capture_request_id" << YAML::Value << f.capture_request_id;
   y << YAML::Key << "images" << YAML::Value << YAML::Flow << images;
+  y << YAML::Key << "surfaces" << YAML::Value << YAML::Flow << surfaces;
   if (fine) {
     y << YAML::Key << "fine_flange_position_m" << YAML::Value;
     emit_vector(y, fine->flange_pose.position);
@@ -379,6 +424,18 @@ void SequencerNode::save(const FailedAttempt& f) {
     y << YAML::Key << "status" << YAML::Value << status_name(f.plan->status);
     y << YAML::Key << "reason" << YAML::Value << f.plan->reason;
     y << YAML::Key << "grasp_id" << YAML::Value << f.plan->grasp_id;
+    y << YAML::Key << "waypoints" << YAML::Value << YAML::BeginSeq;
+    for (const auto& w : f.plan->waypoints) {
+      y << YAML::Flow << YAML::BeginMap << YAML::Key << "kind" << YAML::Value << kind_name(w.kind)
+        << YAML::Key << "flange_position_m" << YAML::Value;
+      emit_vector(y, w.flange_pose.position);
+      y << YAML::Key << "flange_orientation_xyzw" << YAML::Value << YAML::Flow << YAML::BeginSeq
+        << w.flange_pose.orientation.x << w.flange_pose.orientation.y << w.flange_pose.orientation.z
+        << w.flange_pose.orientation.w << YAML::EndSeq << YAML::Key << "gripper" << YAML::Value
+        << gripper_name(w.gripper) << YAML::Key << "opening_m" << YAML::Value << w.gripper_opening
+        << YAML::EndMap;
+    }
+    y << YAML::EndSeq;
     y << YAML::EndMap;
   }
   y << YAML::EndMap;

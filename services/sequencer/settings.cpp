@@ -51,7 +51,8 @@ const char* const settings_usage =
   parts_left_points: 40   an overview without candidates whose surface has this many points
                           over 20 mm above the floor: "parts left, none detected", not "bin
                           empty" (0: never)
-  save_failures: true     frames and results of failed attempts under <data>/failures/
+  save_failures: true     frames, results, the plan's waypoints and the measured surfaces
+                          (.xyz) of failed attempts under <data>/failures/
   speeds: {travel: 0.5, pick: 0}  m/s: moves to the views; cap of the plan's waypoints
                           (0: the planner's own)
   autostart: true         run at once; false: wait for `binpick cell start` (a run a

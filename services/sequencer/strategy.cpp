@@ -1110,7 +1110,8 @@ void Strategy::save_failure(Output& out, const std::string& reason) {
                           .candidate = p.candidate,
                           .candidates = candidates_,
                           .pose = p.pose,
-                          .plan = p.plan});
+                          .plan = p.plan,
+                          .overview_surface = overview_surface_});
 }
 
 std::string Strategy::failed_summary() const {

@@ -61,6 +61,7 @@ struct FailedAttempt {
   std::vector<msg::Candidate> candidates;  // of the overview
   std::optional<msg::PoseEstimate> pose;
   std::optional<msg::GraspPlan> plan;
+  std::vector<msg::Vector3> overview_surface;  // the overview's, which the planner also had
 };
 
 struct Output {

@@ -7,9 +7,13 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
+#include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "binpick/process/child.hpp"
 #include "binpick/testing/calibration_files.hpp"
@@ -347,7 +351,7 @@ TEST(SequencerNode, SavesTheFramesAndResultsOfFailedAttempts) {
   const testkit::TempDir dir;
   const auto data = make_data_folder(dir);
   const int domain = testkit::next_domain();
-  FakeCell cell({{.id = 1, .pose_from_view = 0}});
+  FakeCell cell({{.id = 1, .pose_from_view = 0, .measured_in_overviews = {1}}});
   Peers peers(domain, cell);
   auto settings = test_settings();
   settings.tilted_overviews = 0;  // one overview: one pick's failures
@@ -364,14 +368,25 @@ TEST(SequencerNode, SavesTheFramesAndResultsOfFailedAttempts) {
   for (const char* attempt : {"-1", "-2"}) {
     const auto folder =
         std::filesystem::path(data) / "failures" / (std::to_string(records[0].pick_id) + attempt);
-    for (const char* file : {"overview.png", "left.png", "right.png", "result.yaml"}) {
+    for (const char* file : {"overview.png", "left.png", "right.png", "result.yaml",
+                             "overview_surface.xyz", "surface.xyz"}) {
       EXPECT_TRUE(std::filesystem::exists(folder / file)) << folder / file;
     }
+    // The overview's 50 surface points, a line each.
+    std::ifstream xyz(folder / "overview_surface.xyz");
+    std::string line;
+    int lines = 0;
+    while (std::getline(xyz, line)) {
+      double x = 0, y = 0, z = 0;
+      EXPECT_TRUE(static_cast<bool>(std::istringstream(line) >> x >> y >> z)) << line;
+      ++lines;
+    }
+    EXPECT_EQ(lines, 50);
     const auto result = config::load_file((folder / "result.yaml").string());
     EXPECT_EQ(result
                   .as_map({"pick_id", "attempt", "reason", "overview_request_id",
-                           "capture_request_id", "images", "fine_flange_position_m", "candidate",
-                           "candidates", "pose_estimate"})
+                           "capture_request_id", "images", "surfaces", "fine_flange_position_m",
+                           "candidate", "candidates", "pose_estimate"})
                   .required("reason")
                   .as_string(),
               "pose_failed: 3 features needed, 1 found");
@@ -400,6 +415,27 @@ TEST(SequencerNode, CollisionStopsTheCellUntilAck) {
   ASSERT_EQ(peers.records().size(), 1u);
   EXPECT_EQ(peers.records()[0].reason.rfind("fault: ", 0), 0u);
   EXPECT_NE(peers.records()[0].reason.find("COLLISION"), std::string::npos);
+  // The collided attempt keeps the plan it ran: its waypoints, in order.
+  const auto folder = std::filesystem::path(data) / "failures" /
+                      (std::to_string(peers.records()[0].pick_id) + "-1");
+  const auto result = config::load_file((folder / "result.yaml").string());
+  const auto plan =
+      result
+          .as_map({"pick_id", "attempt", "reason", "overview_request_id", "capture_request_id",
+                   "images", "surfaces", "fine_flange_position_m", "candidate", "candidates",
+                   "pose_estimate", "grasp_plan"})
+          .required("grasp_plan")
+          .as_map({"status", "reason", "grasp_id", "waypoints"});
+  const auto waypoints = plan.required("waypoints").as_list();
+  const std::initializer_list<std::string_view> keys = {
+      "kind", "flange_position_m", "flange_orientation_xyzw", "gripper", "opening_m"};
+  ASSERT_EQ(waypoints.size(), 5u);
+  std::vector<std::string> kinds;
+  for (const auto& w : waypoints) kinds.push_back(w.as_map(keys).required("kind").as_string());
+  EXPECT_EQ(kinds, (std::vector<std::string>{"pre_grasp", "grasp", "lift", "via", "place"}));
+  EXPECT_EQ(waypoints[1].as_map(keys).required("gripper").as_string(), "close");
+  EXPECT_NEAR(waypoints[1].as_map(keys).required("flange_position_m").as_numbers(3, -10, 10)[2],
+              0.2, 1e-12);
 }
 
 TEST(SequencerNode, ADeadPoseEstimatorCostsDeadlinesNotAHang) {
