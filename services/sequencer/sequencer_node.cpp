@@ -86,22 +86,6 @@ void emit_candidate(YAML::Emitter& y, const msg::Candidate& c) {
   y << YAML::EndMap;
 }
 
-const char* kind_name(msg::WaypointKind k) {
-  switch (k) {
-    case msg::WaypointKind::pre_grasp:
-      return "pre_grasp";
-    case msg::WaypointKind::grasp:
-      return "grasp";
-    case msg::WaypointKind::lift:
-      return "lift";
-    case msg::WaypointKind::place:
-      return "place";
-    case msg::WaypointKind::via:
-      return "via";
-  }
-  return "?";
-}
-
 const char* gripper_name(msg::GripperAction g) {
   switch (g) {
     case msg::GripperAction::none:
@@ -426,8 +410,8 @@ void SequencerNode::save(const FailedAttempt& f) {
     y << YAML::Key << "grasp_id" << YAML::Value << f.plan->grasp_id;
     y << YAML::Key << "waypoints" << YAML::Value << YAML::BeginSeq;
     for (const auto& w : f.plan->waypoints) {
-      y << YAML::Flow << YAML::BeginMap << YAML::Key << "kind" << YAML::Value << kind_name(w.kind)
-        << YAML::Key << "flange_position_m" << YAML::Value;
+      y << YAML::Flow << YAML::BeginMap << YAML::Key << "kind" << YAML::Value
+        << waypoint_kind_name(w.kind) << YAML::Key << "flange_position_m" << YAML::Value;
       emit_vector(y, w.flange_pose.position);
       y << YAML::Key << "flange_orientation_xyzw" << YAML::Value << YAML::Flow << YAML::BeginSeq
         << w.flange_pose.orientation.x << w.flange_pose.orientation.y << w.flange_pose.orientation.z

@@ -170,23 +170,29 @@ Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt) {
   return turned(geometry.overview_camera, geometry.overview_distance, tilt);
 }
 
+const char* waypoint_kind_name(msg::WaypointKind kind) {
+  switch (kind) {
+    case msg::WaypointKind::pre_grasp:
+      return "pre_grasp";
+    case msg::WaypointKind::grasp:
+      return "grasp";
+    case msg::WaypointKind::lift:
+      return "lift";
+    case msg::WaypointKind::place:
+      return "place";
+    case msg::WaypointKind::via:
+      return "via";
+  }
+  return "?";
+}
+
 std::vector<Segment> segments_of(const std::vector<msg::Waypoint>& waypoints) {
   std::vector<Segment> out;
   std::vector<msg::Waypoint> vias;
+  // The motion towards the pre-grasp is the approach; vias belong to the segment after them.
   auto phase_of = [](msg::WaypointKind k) -> const char* {
-    switch (k) {
-      case msg::WaypointKind::pre_grasp:
-        return "approach";
-      case msg::WaypointKind::grasp:
-        return "grasp";
-      case msg::WaypointKind::lift:
-        return "lift";
-      case msg::WaypointKind::place:
-        return "place";
-      case msg::WaypointKind::via:
-        break;
-    }
-    return nullptr;
+    if (k == msg::WaypointKind::via) return nullptr;
+    return k == msg::WaypointKind::pre_grasp ? "approach" : waypoint_kind_name(k);
   };
   for (const auto& w : waypoints) {
     const char* phase = phase_of(w.kind);

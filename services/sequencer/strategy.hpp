@@ -123,6 +123,8 @@ Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& t
 // The overview camera turned by `tilt` about its own axis through the point overview_distance
 // ahead (null: the overview camera).
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt);
+// "pre_grasp", "grasp", "lift", "place" or "via".
+const char* waypoint_kind_name(msg::WaypointKind kind);
 // The plan's waypoints cut into the phases of a pick (journal.hpp's Segment): via waypoints
 // belong to the phase they lead to; vias after the last phase belong to it.
 std::vector<Segment> segments_of(const std::vector<msg::Waypoint>& waypoints);
