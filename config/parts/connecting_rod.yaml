@@ -37,6 +37,11 @@ grasps:
      symmetry: none}
   - {id: shank_small_end, position_mm: [105, 0, 10], rpy_deg: [180, 0, 0], opening_mm: 28,
      symmetry: none}
+  # Standing on its edge (on a boss and its small eye, its plane upright: sim::on_edge), the
+  # rod is gripped across its thickness at the shank's middle from above: tool z = -y (down,
+  # towards the edge it stands on), tool y = z (the jaws close across the thickness).
+  - {id: shank_on_edge, position_mm: [75, 0, 10], rpy_deg: [90, 0, 0], opening_mm: 30,
+     symmetry: none}
   # Jaws opening inside the big eye's bore: nothing beside the rod is in their way.
   - {id: big_eye_inside, position_mm: [0, 0, 10], rpy_deg: [180, 0, 0], opening_mm: 35,
      symmetry: {rotational: 4}}

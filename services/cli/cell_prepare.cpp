@@ -31,6 +31,7 @@
 #include "binpick/config/config.hpp"
 #include "binpick/geometry/pose.hpp"
 #include "binpick/log/log.hpp"
+#include "binpick/pose/edge_stance.hpp"
 #include "binpick/pose/part_pose.hpp"
 #include "binpick/sim/part.hpp"
 #include "binpick/vision/shape_model.hpp"
@@ -870,6 +871,72 @@ json register_tipped(CellClient& client, const cell::CellConfig& cell, const Opt
   return out;
 }
 
+// A flat part stands on its edge in a pile (a connecting rod on a cap bolt boss and its small
+// eye, sim::on_edge), where no face shows: overview models of it standing so, from above and
+// from aside (the detector's candidates; RegisteredModel::on_edge), its pose measured in a
+// fine view above it by pose::fit_edge_stance. Only for a rod: a disc on its rim rolls.
+json register_on_edge(CellClient& client, const cell::CellConfig& cell, const Options& o,
+                      const cell::CellData& data, const std::filesystem::path& work_dir,
+                      const geometry::StereoRig& rig, const sim::PartModel& part, double exposure,
+                      cell::PartRegistration& registration) {
+  const std::string& name = part.part.name;
+  if (!std::holds_alternative<sim::Rod>(part.part.shape)) {
+    return {{"skipped", "not a rod: it does not stand on its edge"}};
+  }
+  std::cout << "registration of " << name << " on its edge: binpick-sim --scene reference-on-edge"
+            << std::endl;
+  const Scene scene(client, o, work_dir / ("on-edge-reference-" + name),
+                    {"--scene", "reference-on-edge", "--part", name});
+  const Eigen::Isometry3d flange_to_left = rig.left_in_flange.inverse();
+  const pose::EdgeStance stance(part);
+  const auto& standing = stance.stances().front();
+  client.move(cell::overview_camera_pose(cell) * flange_to_left, "the overview pose");
+  const auto search = client.capture(msg::CapturePurpose::overview, kBaseExposure);
+  double height = 0;
+  for (const auto& t : standing.top) height = std::max(height, t.z());
+  const auto found = find_reference_part(grey(search.left), rig,
+                                         geometry::from_msg(search.flange_pose), cell, height);
+  if (!found) throw PrepareError(name + ": no part found on the bin floor in the overview image");
+  const Eigen::Vector3d aim =
+      found->position + cell.bin.pose.linear().col(2) * standing.mean_height;
+  const double fine = registration.fine_distance.value_or(cell.poses.fine_distance);
+  client.move(fine_camera(cell, rig, aim, fine) * flange_to_left, "the fine view above the part");
+  const auto captures = data.part_folder(name) / "captures";
+  const auto view = stereo_view(client.capture(msg::CapturePurpose::registration, exposure),
+                                captures, "on-edge-fine-0");
+  const auto fit = pose::fit_edge_stance(view, rig, stance, cell.bin.pose, aim);
+  if (!fit.ok) throw PrepareError(name + ": on its edge: " + fit.reason);
+  const Eigen::Vector3d at = fit.part_in_base.translation();
+  std::cout << "  pose on its edge: (" << (at * 1e3).transpose() << ") mm, outline scores "
+            << std::setprecision(3) << fit.score << " left, " << fit.right_score << " right"
+            << std::endl;
+
+  json files = json::array();
+  auto add_overview = [&](const Eigen::Isometry3d& camera, const char* where,
+                          const std::string& capture) {
+    client.move(camera * flange_to_left, where);
+    const auto frame = client.capture(msg::CapturePurpose::overview, exposure);
+    const cv::Mat left = grey(frame.left);
+    cv::imwrite((captures / ("on-edge-" + capture + "-left.png")).string(), left);
+    const std::string f =
+        "overview_" + std::to_string(registration.overview_models.size()) + ".yml";
+    auto m = pose::register_overview_model(left, rig, geometry::from_msg(frame.flange_pose), part,
+                                           fit.part_in_base, f);
+    if (!m.ok) throw PrepareError(name + ": on its edge: overview model " + f + ": " + m.reason);
+    save_model(data, name, m);
+    m.registered.on_edge = true;
+    registration.overview_models.push_back(m.registered);
+    files.push_back(f);
+  };
+  add_overview(cell::overview_camera_pose(cell), "the overview pose", "overview");
+  Eigen::Isometry3d aside = cell::overview_camera_pose(cell);
+  aside.translation() += cell.bin.pose.linear() * Eigen::Vector3d(0.15, 0.1, 0);
+  add_overview(aside, "an overview pose aside", "overview-aside");
+  return {{"pose", pose_json(fit.part_in_base)},
+          {"scores", {fit.score, fit.right_score}},
+          {"overview_models", files}};
+}
+
 // The part's registration: its top face lying as taught (the reference pose, the exposure),
 // then, when its file declares bottom-face features, the part turned over (models only: a
 // part lying upside down in the pile shows that face to the detector and the fine search).
@@ -915,6 +982,13 @@ json register_part(CellClient& client, const cell::CellConfig& cell, const Optio
                              {"fine_models", bottom.fine_files}};
     report["tipped"] =
         register_tipped(client, cell, o, data, work_dir, rig, part, top.exposure, registration);
+  }
+  try {
+    report["on_edge"] =
+        register_on_edge(client, cell, o, data, work_dir, rig, part, top.exposure, registration);
+  } catch (const PrepareError& e) {
+    std::cout << "  not registered on its edge: " << e.what() << std::endl;
+    report["on_edge"] = {{"skipped", e.what()}};
   }
 
   for (const auto& g : part.part.grasps) {

@@ -72,7 +72,9 @@ verbs:
                     that face, which the piles show as often, and tipped over onto its rim
                     (as parts lean on a wall or a neighbour), once lying so and once propped
                     steeper: overview models of that face leaning, its pose measured in a
-                    view along its normal; writes them to the cell data folder (never reads
+                    view along its normal; and a rod stood on its edge (as rods stand in a
+                    pile, no face showing): overview models of it so, its pose measured from
+                    the fine pair's edges; writes them to the cell data folder (never reads
                     the simulation's truth)
 
   cell run          the whole cell, every service its own supervised process (and binpick-sim

@@ -71,9 +71,16 @@ std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
     sim::PartModel model = sim::make_part_model(
         sim::load_part(config::default_config_path("parts/" + name + ".yaml")));
     const Eigen::Vector3d face = sim::taught_face_centre(model.part);
+    std::map<std::uint32_t, Eigen::Matrix3d> on_edge;
+    for (std::size_t i = 0; i < registration.overview_models.size(); ++i) {
+      const auto& m = registration.overview_models[i];
+      if (m.on_edge && m.part_in_camera) {
+        on_edge.emplace(static_cast<std::uint32_t>(i), m.part_in_camera->linear());
+      }
+    }
     out.push_back({std::make_shared<const sim::PartModel>(taught_model(
                        std::move(model), registration, data.registration_file(name).string())),
-                   registration.reference_pose, face});
+                   registration.reference_pose, face, std::move(on_edge)});
   }
   return out;
 }
@@ -100,6 +107,23 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
       continue;
     }
     const Eigen::Vector3d position(c.position.x, c.position.y, c.position.z);
+    const Eigen::Vector3d& face = part->taught_face_centre;
+    if (const auto edge = part->on_edge_models.find(c.model_id);
+        edge != part->on_edge_models.end()) {
+      // Standing on its edge as when the model was trained, turned by the match.
+      const Eigen::Vector3d x =
+          bin_rotation.transpose() * overview_camera.linear() * edge->second.col(0);
+      Eigen::Isometry3d at = Eigen::Isometry3d::Identity();
+      at.translation() = position;
+      at.linear() = bin_rotation * Eigen::AngleAxisd(std::atan2(x.y(), x.x()) + sense * c.angle,
+                                                     Eigen::Vector3d::UnitZ())
+                                       .toRotationMatrix();
+      const Eigen::Isometry3d stance = sim::on_edge(part->model->mesh);
+      out.push_back({static_cast<int>(c.id), c.part,
+                     geometry::to_msg(at * Eigen::Translation3d(-(stance * face)) * stance),
+                     margin});
+      continue;
+    }
     // The reference's heading: its x projected into the bin's floor plane (a reference
     // standing on edge has none; then the bin's x).
     const Eigen::Vector3d x = bin_rotation.transpose() * part->reference_pose.linear().col(0);
@@ -110,7 +134,6 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
         bin_rotation *
         Eigen::AngleAxisd(heading + sense * c.angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     // The face's centre, along the floor, where the candidate is.
-    const Eigen::Vector3d& face = part->taught_face_centre;
     const Eigen::Isometry3d pose = at * Eigen::Translation3d(-face.x(), -face.y(), 0);
     out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(pose), margin});
     // The overview cannot tell an upright part from one upside down (its underside can show
@@ -119,6 +142,39 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
     const Eigen::Isometry3d flipped = at * Eigen::Translation3d(-face.x(), face.y(), face.z()) *
                                       Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
     out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(flipped), margin});
+  }
+  return out;
+}
+
+// Of the overview's rough position around a part standing on its edge.
+constexpr double kSeenAsTargetMargin = 0.015;
+
+std::set<std::uint32_t> seen_as_target(const msg::Candidates& candidates, std::uint32_t target_id,
+                                       const Eigen::Isometry3d& target_pose,
+                                       const sim::Mesh& target_mesh, const sim::Bin& bin,
+                                       double margin) {
+  std::set<std::uint32_t> out;
+  const Eigen::Vector3d up = bin.pose.linear().col(2);
+  if (std::abs(target_pose.linear().col(2).dot(up)) > std::sin(10 * std::numbers::pi / 180)) {
+    return out;
+  }
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& v : target_mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const Eigen::Isometry3d to_part = target_pose.inverse();
+  for (const msg::Candidate& c : candidates.items) {
+    if (c.id == target_id) continue;
+    const Eigen::Vector3d p(c.position.x, c.position.y, c.position.z);
+    if (!p.allFinite()) continue;
+    // Along the floor only (at the target's origin's height): the candidate's height is the
+    // overview's rough guess.
+    const Eigen::Vector3d q = to_part * (p - up.dot(p - target_pose.translation()) * up);
+    if ((q.array() >= lo.array() - margin).all() && (q.array() <= hi.array() + margin).all()) {
+      out.insert(c.id);
+    }
   }
   return out;
 }
@@ -245,9 +301,13 @@ GraspPlannerNode::Reply GraspPlannerNode::answer(const msg::PoseEstimate& estima
     request.start = robot_->flange_pose;
     request.surface = surface_;
     if (settings_.others_from_candidates && candidates_) {
+      auto skip = planned_;
+      skip.merge(seen_as_target(
+          *candidates_, estimate.candidate_id, geometry::from_msg(estimate.pose),
+          find_part(parts_, estimate.part)->model->mesh, runtime_.cell().bin, kSeenAsTargetMargin));
       request.others =
           rough_neighbours(*candidates_, estimate.candidate_id, parts_, overview_camera_,
-                           runtime_.cell().bin, settings_.rough_margin, planned_);
+                           runtime_.cell().bin, settings_.rough_margin, skip);
     }
   }
   try {

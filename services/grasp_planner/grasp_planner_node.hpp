@@ -11,6 +11,7 @@
 #pragma once
 
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -52,6 +53,9 @@ struct RegisteredPart {
   // The taught face's centre in the part frame [m] (sim::taught_face_centre): where a
   // candidate's position is (a rod's lies between its eyes, not at its big eye).
   Eigen::Vector3d taught_face_centre = Eigen::Vector3d::Zero();
+  // The overview models of the part standing on its edge (their ids, and the heading of the
+  // part's x along the bin's floor when each was trained, the overview camera looking down).
+  std::map<std::uint32_t, Eigen::Matrix3d> on_edge_models = {};
 };
 
 // The registered parts named (all registered ones when `parts` is empty), their part files from
@@ -69,13 +73,25 @@ std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
 // turn, about the bin's z, is applied to the reference's heading. Candidates of parts the planner
 // does not know, with non-finite numbers, or in `skip` are left out. One near the target's own
 // position is kept, not taken for the target seen twice: in a pile one part can lie right on top of
-// another.
+// another. A candidate of an on-edge model (RegisteredPart::on_edge_models) stands on its edge
+// (sim::on_edge), its taught face's centre at its position, once: a rod turned over is itself.
 std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates,
                                                std::uint32_t target_id,
                                                const std::vector<RegisteredPart>& parts,
                                                const Eigen::Isometry3d& overview_camera,
                                                const sim::Bin& bin, double margin,
                                                const std::set<std::uint32_t>& skip = {});
+
+// The candidates that are the target seen again, when the target stands on its edge (its z
+// within 10 degrees of the floor, a rod on a boss and its small eye): those whose rough
+// position lies over its outline along the floor (its mesh's bounding box in its own frame,
+// grown by `margin`). No part lies on top of a part standing on its edge, so they are not
+// neighbours; placed flat as rough neighbours they would hide the target behind itself.
+// Empty for a target lying on a face.
+std::set<std::uint32_t> seen_as_target(const msg::Candidates& candidates, std::uint32_t target_id,
+                                       const Eigen::Isometry3d& target_pose,
+                                       const sim::Mesh& target_mesh, const sim::Bin& bin,
+                                       double margin);
 
 class GraspPlannerNode : public service::Node {
  public:

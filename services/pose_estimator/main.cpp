@@ -76,8 +76,10 @@ int main(int argc, char** argv) {
   const auto settings = service::load_or_exit([&] { return load_settings(options.config_path); });
   return service::run(description, options, [&](service::Runtime& runtime) {
     // A ConfigError here (calibration, registration, model file) is the one-line exit 2.
-    auto models = pose_estimator::load_cell_models(runtime.data(), settings);
-    return std::make_unique<pose_estimator::PoseEstimatorNode>(runtime, std::move(models),
-                                                               settings);
+    // A part standing on its edge stands inside the cell's bin.
+    auto in_bin = settings;
+    in_bin.search.bin = runtime.cell().bin;
+    auto models = pose_estimator::load_cell_models(runtime.data(), in_bin);
+    return std::make_unique<pose_estimator::PoseEstimatorNode>(runtime, std::move(models), in_bin);
   });
 }

@@ -97,10 +97,12 @@ msg::PoseEstimate estimate(CellModels& models, const msg::StereoFrame& frame,
   pose::PoseHint hint{.position_in_base = {position.x, position.y, position.z},
                       .angle = frame.hint.angle};
   auto& estimator = it->second;
-  // The overview model that found the candidate tells which face looks up.
+  // The overview model that found the candidate tells which face looks up, or that the part
+  // stands on its edge.
   if (const auto& overview = estimator.registration().overview_models;
       frame.hint.model_id < overview.size()) {
     hint.face = pose::model_face(overview[frame.hint.model_id]);
+    hint.on_edge = overview[frame.hint.model_id].on_edge;
   }
   // The surface is block-matched on the other core while the fine search runs.
   std::future<std::vector<Eigen::Vector3f>> surface;

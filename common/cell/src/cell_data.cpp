@@ -33,6 +33,7 @@ void emit_models(YAML::Emitter& out, const char* key, const std::vector<Register
     }
     out << YAML::EndSeq;
     if (m.part_in_camera) calib::emit_pose(out, "part_in_camera", *m.part_in_camera);
+    if (m.on_edge) out << YAML::Key << "on_edge" << YAML::Value << true;
     out << YAML::EndMap;
   }
   out << YAML::EndSeq;
@@ -41,7 +42,7 @@ void emit_models(YAML::Emitter& out, const char* key, const std::vector<Register
 std::vector<RegisteredModel> parse_models(const Value& list, const std::filesystem::path& folder) {
   std::vector<RegisteredModel> models;
   for (const auto& item : list.as_list()) {
-    const Map m = item.as_map({"file", "distance_m", "features", "part_in_camera"});
+    const Map m = item.as_map({"file", "distance_m", "features", "part_in_camera", "on_edge"});
     RegisteredModel model;
     const Value file = m.required("file");
     model.file = file.as_string();
@@ -63,6 +64,7 @@ std::vector<RegisteredModel> parse_models(const Value& list, const std::filesyst
     }
     if (const auto pose = m.optional("part_in_camera"))
       model.part_in_camera = calib::parse_pose(*pose);
+    model.on_edge = m.get("on_edge", false);
     models.push_back(std::move(model));
   }
   return models;

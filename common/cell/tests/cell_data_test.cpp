@@ -14,10 +14,12 @@ cell::PartRegistration sample_registration(const cell::CellData& data) {
   cell::PartRegistration r;
   r.part = "wheel_hub";
   std::filesystem::create_directories(data.part_folder(r.part));
-  for (const char* file : {"overview_0.yml", "fine_0.yml"}) {
+  for (const char* file : {"overview_0.yml", "overview_1.yml", "fine_0.yml"}) {
     std::ofstream(data.part_folder(r.part) / file) << "%YAML:1.0\n";
   }
   r.overview_models.push_back({.file = "overview_0.yml", .distance = 1.353, .features = {}});
+  r.overview_models.push_back(
+      {.file = "overview_1.yml", .distance = 1.31, .features = {}, .on_edge = true});
   r.fine_models.push_back(
       {.file = "fine_0.yml",
        .distance = 0.4531,
@@ -67,9 +69,11 @@ TEST(CellData, RegistrationRoundTrips) {
   ASSERT_TRUE(read.fine_models[0].part_in_camera);
   EXPECT_TRUE(
       read.fine_models[0].part_in_camera->isApprox(*written.fine_models[0].part_in_camera, 1e-12));
-  ASSERT_EQ(read.overview_models.size(), 1u);
+  ASSERT_EQ(read.overview_models.size(), 2u);
   EXPECT_TRUE(read.overview_models[0].features.empty());
   EXPECT_FALSE(read.overview_models[0].part_in_camera) << "optional: files before it have none";
+  EXPECT_FALSE(read.overview_models[0].on_edge) << "optional: a part lying on a face";
+  EXPECT_TRUE(read.overview_models[1].on_edge);
   EXPECT_TRUE(read.reference_pose.isApprox(written.reference_pose, 1e-12));
   EXPECT_TRUE(read.reference_flange.isApprox(written.reference_flange, 1e-12));
   EXPECT_EQ(read.fine_distance, written.fine_distance);

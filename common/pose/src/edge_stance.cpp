@@ -204,43 +204,57 @@ Eigen::Vector3d on_plane(const Image& im, const Eigen::Vector2d& pixel, double h
   return o + d * ((height - o.z()) / d.z());
 }
 
-// The shape matcher's model of the stance's top as `im` sees it with the stance at `h`.
+// The shape matcher's model of the stance's top, lit from above, drawn as a camera like
+// `im`'s (its focal lengths, no distortion, on a canvas twice its image) sees it straight
+// below its optical axis, turned 0: the whole top in the model wherever the part is in the
+// image, which a match then turns and scales. `along` is the image direction of the stance's
+// x axis there.
 std::optional<vision::ShapeModel> drawn_model(const Image& im, const EdgeStance::Stance& s,
-                                              const Hypothesis& h, double cell,
-                                              const cv::Size& size, cv::Point2d& origin) {
-  cv::Mat drawn = cv::Mat::zeros(size, CV_8UC1);
-  const Eigen::Isometry3d to_camera = im.floor_to_camera * stance_in_floor(h);
+                                              double cell, double& along) {
+  geometry::CameraModel canvas = *im.camera;
+  canvas.width *= 2;
+  canvas.height *= 2;
+  canvas.cx = (canvas.width - 1) / 2.0;
+  canvas.cy = (canvas.height - 1) / 2.0;
+  canvas.distortion = {};
+  const Eigen::Isometry3d camera_in_floor = im.floor_to_camera.inverse();
+  const Eigen::Vector3d o = camera_in_floor.translation(), d = camera_in_floor.linear().col(2);
+  if (d.z() > -1e-3) return std::nullopt;  // not looking down at the floor
+  const Eigen::Vector3d below = o + d * ((s.mean_height - o.z()) / d.z());
+  const Eigen::Isometry3d to_camera =
+      im.floor_to_camera * stance_in_floor({0, {below.x(), below.y(), 0, 0}});
+  cv::Mat drawn = cv::Mat::zeros(canvas.height, canvas.width, CV_8UC1);
   const double half = cell / 2;
-  for (std::size_t cell_index = 0; cell_index < s.top.size(); ++cell_index) {
-    const Eigen::Vector3d& t = s.top[cell_index];
+  const std::array<Eigen::Vector3d, 4> corners_at = {
+      {{-half, -half, 0}, {half, -half, 0}, {half, half, 0}, {-half, half, 0}}};
+  for (std::size_t i = 0; i < s.top.size(); ++i) {
     std::array<cv::Point, 4> corners;
-    const std::array<Eigen::Vector2d, 4> offsets = {
-        {{-half, -half}, {half, -half}, {half, half}, {-half, half}}};
     for (std::size_t k = 0; k < 4; ++k) {
-      const Eigen::Vector3d p =
-          to_camera * (t + Eigen::Vector3d(offsets[k].x(), offsets[k].y(), 0));
+      const Eigen::Vector3d p = to_camera * (s.top[i] + corners_at[k]);
       if (p.z() <= 0) return std::nullopt;
-      const Eigen::Vector2d q = geometry::project(*im.camera, p);
+      const Eigen::Vector2d q = geometry::project(canvas, p);
       corners[k] = {static_cast<int>(std::lround(q.x())), static_cast<int>(std::lround(q.y()))};
     }
-    cv::fillConvexPoly(drawn, corners.data(), 4, cv::Scalar(40 + 200 * s.shade[cell_index]));
+    cv::fillConvexPoly(drawn, corners.data(), 4, cv::Scalar(40 + 200 * s.shade[i]));
   }
   cv::GaussianBlur(drawn, drawn, {5, 5}, 1.0);
-  const Eigen::Vector2d o =
-      geometry::project(*im.camera, to_camera * Eigen::Vector3d(0, 0, s.mean_height));
-  origin = {o.x(), o.y()};
+  const Eigen::Vector2d origin =
+      geometry::project(canvas, to_camera * Eigen::Vector3d(0, 0, s.mean_height));
+  const Eigen::Vector2d ahead =
+      geometry::project(canvas, to_camera * Eigen::Vector3d(0.02, 0, s.mean_height));
+  along = std::atan2(ahead.y() - origin.y(), ahead.x() - origin.x());
   cv::Rect roi = cv::boundingRect(drawn);
   roi -= cv::Point(4, 4);
   roi += cv::Size(8, 8);
-  roi &= cv::Rect(0, 0, size.width, size.height);
+  roi &= cv::Rect(0, 0, canvas.width, canvas.height);
   vision::ModelOptions options;
   options.name = "edge stance";
   options.origin =
-      cv::Point2f(static_cast<float>(o.x() - roi.x), static_cast<float>(o.y() - roi.y));
+      cv::Point2f(static_cast<float>(origin.x() - roi.x), static_cast<float>(origin.y() - roi.y));
   try {
     return vision::create_shape_model(drawn, roi, {}, options);
   } catch (const vision::VisionError&) {
-    return std::nullopt;  // the stance out of the image there
+    return std::nullopt;
   }
 }
 
@@ -352,13 +366,14 @@ EdgeStanceFit fit_edge_stance(const StereoView& view, const geometry::StereoRig&
   vision::ShapeMatcher matcher;
   for (std::size_t si = 0; si < stance.stances().size(); ++si) {
     const auto& s = stance.stances()[si];
-    const Hypothesis at_hint{si, {hint.x(), hint.y(), 0, 0}};
-    cv::Point2d origin;
-    const auto model = drawn_model(images[0], s, at_hint, stance.cell(), view.left.size(), origin);
+    double along_angle = 0;
+    const auto model = drawn_model(images[0], s, stance.cell(), along_angle);
     if (!model) continue;
-    const double depth =
-        (images[0].floor_to_camera * Eigen::Vector3d(hint.x(), hint.y(), s.mean_height)).z();
-    const double radius_px = o.search_radius * rig.left.fx / depth;
+    const Eigen::Vector3d hint_in_left =
+        images[0].floor_to_camera * Eigen::Vector3d(hint.x(), hint.y(), s.mean_height);
+    if (hint_in_left.z() <= 0) continue;
+    const Eigen::Vector2d at = geometry::project(rig.left, hint_in_left);
+    const double radius_px = o.search_radius * rig.left.fx / hint_in_left.z();
     vision::SearchOptions search;
     search.scale_min = 0.92;
     search.scale_max = 1.08;
@@ -366,16 +381,10 @@ EdgeStanceFit fit_edge_stance(const StereoView& view, const geometry::StereoRig&
     search.polarity = vision::Polarity::ignore;
     search.num_matches = o.coarse_matches;
     search.roi =
-        cv::Rect(static_cast<int>(origin.x - radius_px), static_cast<int>(origin.y - radius_px),
+        cv::Rect(static_cast<int>(at.x() - radius_px), static_cast<int>(at.y() - radius_px),
                  static_cast<int>(2 * radius_px), static_cast<int>(2 * radius_px)) &
         cv::Rect(0, 0, view.left.cols, view.left.rows);
     if (search.roi.empty()) continue;
-    // The image direction of the stance's x axis at the hint, which a match turns.
-    const Eigen::Isometry3d to_camera = images[0].floor_to_camera * stance_in_floor(at_hint);
-    const Eigen::Vector2d along =
-        geometry::project(rig.left, to_camera * Eigen::Vector3d(0.02, 0, s.mean_height)) -
-        Eigen::Vector2d(origin.x, origin.y);
-    const double along_angle = std::atan2(along.y(), along.x());
     for (const auto& m : matcher.find(view.left, {*model}, search)) {
       ++found;
       const double a = along_angle + m.angle_deg * std::numbers::pi / 180;
@@ -428,6 +437,15 @@ EdgeStanceFit fit_edge_stance(const StereoView& view, const geometry::StereoRig&
     out.reason = why.str();
     return out;
   };
+  if (o.floor_half_size.x() > 0) {
+    const Eigen::Isometry3d top_in_floor = stance_in_floor(best);
+    for (const auto& t : s.top) {
+      const Eigen::Vector3d p = top_in_floor * t;
+      if (std::abs(p.x()) > o.floor_half_size.x() || std::abs(p.y()) > o.floor_half_size.y()) {
+        return fails("it reaches beyond the floor, into a wall");
+      }
+    }
+  }
   if (out.score < o.min_score) return fails("its outline disagrees with the left image");
   if (out.right_score < o.right_min_score)
     return fails("its outline disagrees with the right image");

@@ -10,6 +10,7 @@
 
 #include "binpick/calib/calib_io.hpp"
 #include "binpick/config/config.hpp"
+#include "binpick/pose/edge_stance.hpp"
 #include "binpick/pose/face_rim.hpp"
 #include "binpick/vision/triangulation.hpp"
 #include "stereo_features.hpp"
@@ -222,6 +223,10 @@ PartPoseEstimator::PartPoseEstimator(sim::PartModel part, cell::PartRegistration
     inner_rim_ = top->radius < bottom->radius ? std::pair{sim::Face::top, *top}
                                               : std::pair{sim::Face::bottom, *bottom};
   }
+  if (std::any_of(registration_.overview_models.begin(), registration_.overview_models.end(),
+                  [](const cell::RegisteredModel& m) { return m.on_edge; })) {
+    edge_stance_ = std::make_shared<const EdgeStance>(part_);
+  }
   if (models_.empty()) throw vision::VisionError("registration: no fine model");
   if (models_.size() != registration_.fine_models.size()) {
     throw vision::VisionError("registration: " + std::to_string(registration_.fine_models.size()) +
@@ -268,6 +273,24 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
     return finish();
   }
   const Eigen::Isometry3d left_in_base = view.flange_in_base * rig.left_in_flange;
+  if (hint.on_edge && edge_stance_) {
+    // The reference part lay flat on the floor: its frame's z = 0 is the floor.
+    EdgeStanceFitOptions edge;
+    Eigen::Isometry3d floor = registration_.reference_pose;
+    if (options_.bin) {
+      floor = options_.bin->pose;
+      edge.floor_half_size = {options_.bin->inner_size_x / 2, options_.bin->inner_size_y / 2};
+    }
+    const auto fit = fit_edge_stance(view, rig, *edge_stance_, floor, hint.position_in_base, edge);
+    out.ok = fit.ok;
+    out.reason = fit.reason;
+    if (fit.ok) {
+      out.object.in_base = fit.part_in_base;
+      out.object.in_camera = left_in_base.inverse() * fit.part_in_base;
+      out.object.offset = vision::six_dof_offset(registration_.reference_pose, fit.part_in_base);
+    }
+    return finish();
+  }
   const Eigen::Vector3d hint_in_left = left_in_base.inverse() * hint.position_in_base;
   if (hint_in_left.z() < 0.05) {
     out.reason = "the candidate hint is not in front of the left camera";

@@ -33,6 +33,9 @@ Eigen::Vector2d outline_centre(const sim::Mesh& mesh, const Eigen::Isometry3d& l
 bool face_region(const sim::Mesh& mesh, const geometry::CameraModel& camera,
                  const Eigen::Isometry3d& part_in_camera, double face_z, double margin,
                  const cv::Size& size, cv::Rect& roi, cv::Mat& mask) {
+  // A face seen edge-on (a part standing on its edge) shows no region: the whole outline is
+  // the model, as for a part without a face.
+  const bool edge_on = std::abs(part_in_camera.linear()(2, 2)) < std::cos(80 * kDeg);
   std::vector<cv::Point> px(mesh.vertices.size());
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
     const Eigen::Vector3d p = part_in_camera * mesh.vertices[i];
@@ -64,7 +67,7 @@ bool face_region(const sim::Mesh& mesh, const geometry::CameraModel& camera,
   }
   const int m = static_cast<int>(std::ceil(margin));
   const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * m + 1, 2 * m + 1});
-  if (face) {
+  if (face && !edge_on) {
     cv::dilate(mask, mask, grow);
     cv::dilate(above, above, grow);
     mask.setTo(0, above);

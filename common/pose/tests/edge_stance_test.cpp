@@ -127,6 +127,25 @@ TEST_F(EdgeStanceTest, ANeighbourLyingBesideItDoesNotMoveTheFit) {
   EXPECT_LT(deg, 1.0);
 }
 
+// The bin's walls: a stance reaching beyond the floor is not taken (a wall's top is a long
+// strip like a rod's edge, seen from above).
+TEST_F(EdgeStanceTest, AStanceReachingBeyondTheFloorIsNotTaken) {
+  const Eigen::Isometry3d truth = standing(0.0, 0.0, 20);
+  const Eigen::Vector3d hint = truth * Eigen::Vector3d(0.075, 0, 0.01);
+  const auto view = cell_->render(cell_->flange_above(hint, distance_), {{rod_, truth}}, 51);
+  EdgeStanceFitOptions in_bin;
+  in_bin.floor_half_size = {0.25, 0.19};
+  EXPECT_TRUE(
+      fit_edge_stance(view, cell_->calibrated(), *stance_, cell_->cell().bin.pose, hint, in_bin)
+          .ok);
+  EdgeStanceFitOptions small = in_bin;
+  small.floor_half_size = {0.25, 0.02};
+  const auto f =
+      fit_edge_stance(view, cell_->calibrated(), *stance_, cell_->cell().bin.pose, hint, small);
+  EXPECT_FALSE(f.ok);
+  EXPECT_NE(f.reason.find("beyond the floor"), std::string::npos) << f.reason;
+}
+
 // On its edge 30 mm up (on another part): not where the stance on the floor would put it in
 // the images, so not taken (the matcher does not find the stance's top there, or the stereo
 // pair puts it off the floor).
@@ -155,6 +174,50 @@ TEST_F(EdgeStanceTest, ARodLyingFlatOrNoneIsNotTakenForOneOnItsEdge) {
   EXPECT_NE(fit_edge_stance(bad, cell_->calibrated(), *stance_, cell_->cell().bin.pose, hint)
                 .reason.find("left image"),
             std::string::npos);
+}
+
+// The fine search of a candidate an on-edge overview model found: the rod's pose from its
+// edges, its 6-DOF offset from the reference pose (the rod registered lying flat); the same
+// candidate from a flat model is searched for its face's features, which are not there.
+TEST_F(EdgeStanceTest, TheFineSearchMeasuresACandidateOfAnOnEdgeModelByItsEdges) {
+  const Eigen::Isometry3d flat = cell_->cell().bin.pose * Eigen::Translation3d(0.01, 0.0, 0) *
+                                 Eigen::AngleAxisd(10 * kDeg, Eigen::Vector3d::UnitZ());
+  const Eigen::Vector3d rough = flat * Eigen::Vector3d(0.075, 0, 0);
+  const auto reference_view = cell_->render(
+      cell_->flange_above(rough + Eigen::Vector3d(0, 0, 0.02), distance_), {{rod_, flat}}, 41);
+  const auto fine = register_fine_view(reference_view, cell_->calibrated(), *rod_,
+                                       cell_->cell().bin.pose, rough, "fine_0.yml");
+  ASSERT_TRUE(fine.ok) << fine.reason;
+  cell::PartRegistration registration;
+  registration.part = "connecting_rod";
+  registration.fine_models = {fine.registered};
+  registration.overview_models = {{.file = "overview_0.yml", .distance = 1.3, .features = {}},
+                                  {.file = "overview_1.yml",
+                                   .distance = 1.3,
+                                   .features = {},
+                                   .part_in_camera = {},
+                                   .on_edge = true}};
+  registration.reference_pose = fine.reference_pose;
+  registration.reference_flange = fine.reference_flange;
+  PartPoseEstimator estimator(*rod_, registration, {fine.model});
+
+  const Eigen::Isometry3d truth = standing(-0.02, 0.03, 75);
+  const Eigen::Vector3d hint =
+      truth * Eigen::Vector3d(0.075, 0, 0.01) + Eigen::Vector3d(0.01, -0.02, 0);
+  const auto view = cell_->render(cell_->flange_above(hint, distance_), {{rod_, truth}}, 42);
+  const auto on_edge =
+      estimator.estimate(view, cell_->calibrated(), {.position_in_base = hint, .on_edge = true});
+  ASSERT_TRUE(on_edge.ok) << on_edge.reason;
+  const auto [mm, deg] = errors(truth, on_edge.object.in_base);
+  EXPECT_LT(mm, 1.5);
+  EXPECT_LT(deg, 0.5);
+  const auto offset = vision::six_dof_offset(fine.reference_pose, on_edge.object.in_base);
+  EXPECT_TRUE(offset.translation.isApprox(on_edge.object.offset.translation, 1e-12));
+  const Eigen::Isometry3d left = view.flange_in_base * cell_->calibrated().left_in_flange;
+  EXPECT_TRUE((left * on_edge.object.in_camera).isApprox(on_edge.object.in_base, 1e-9));
+
+  const auto lying = estimator.estimate(view, cell_->calibrated(), {.position_in_base = hint});
+  EXPECT_FALSE(lying.ok);
 }
 
 }  // namespace

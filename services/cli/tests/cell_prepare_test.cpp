@@ -56,10 +56,10 @@ TEST(CellPrepare, CalibratesAndRegistersTheSimulatedCellCloseToItsTrueRig) {
   const cell::CellData data(dir.path() + "/cell-data");
   const auto cell_file = testkit::source_dir() + "/config/cell.yaml";
   const auto tool = testkit::binary_path(bus::Participant::vendor(), "bin", "binpick");
-  const auto command = tool + " cell prepare --config " + cell_file + " --data " +
-                       data.root().string() + " --domain " +
-                       std::to_string(testkit::next_domain()) + " --time-scale 50 --json " +
-                       dir.path() + "/prepare.json >" + dir.path() + "/out";
+  const auto command =
+      tool + " cell prepare --config " + cell_file + " --parts wheel_hub,connecting_rod --data " +
+      data.root().string() + " --domain " + std::to_string(testkit::next_domain()) +
+      " --time-scale 50 --json " + dir.path() + "/prepare.json >" + dir.path() + "/out";
   const auto start = std::chrono::steady_clock::now();
   const int status = std::system(command.c_str());
   const double seconds =
@@ -203,6 +203,30 @@ TEST(CellPrepare, CalibratesAndRegistersTheSimulatedCellCloseToItsTrueRig) {
   // A taught grasp is the part file's grasp on the reference part.
   EXPECT_TRUE(registration.grasps[0].tool_in_base.isApprox(
       registration.reference_pose * part.grasps[0].pose, 1e-9));
+
+  // The connecting rod also stands on its edge (binpick-sim's reference-on-edge scene): two
+  // overview models of it so (from above and from aside), its pose measured from the fine
+  // pair's edges against where the sim stood it. A hub does not stand on its edge.
+  const auto rod = cell::read_registration(data, "connecting_rod");
+  EXPECT_EQ(std::count_if(rod.overview_models.begin(), rod.overview_models.end(),
+                          [](const auto& m) { return m.on_edge; }),
+            2);
+  EXPECT_TRUE(std::none_of(registration.overview_models.begin(), registration.overview_models.end(),
+                           [](const auto& m) { return m.on_edge; }));
+  const auto rod_part = sim::make_part_model(
+      sim::load_part(testkit::source_dir() + "/config/parts/connecting_rod.yaml"));
+  const Eigen::Isometry3d stood =
+      sim::place_reference_part(cell.bin, 1, sim::on_edge(rod_part.mesh));
+  const auto& on_edge = report["parts"][1]["on_edge"]["pose"];
+  ASSERT_TRUE(on_edge.contains("t_m")) << report["parts"][1]["on_edge"].dump();
+  const Eigen::Vector3d rvec(on_edge["rvec_rad"][0], on_edge["rvec_rad"][1],
+                             on_edge["rvec_rad"][2]);
+  Eigen::Isometry3d measured(Eigen::AngleAxisd(rvec.norm(), rvec.normalized()));
+  measured.translation() = Eigen::Vector3d(on_edge["t_m"][0], on_edge["t_m"][1], on_edge["t_m"][2]);
+  const Eigen::Vector3d shank(0.075, 0, 0.01);
+  const double on_edge_mm = ((measured * shank) - (stood * shank)).norm() * 1e3;
+  std::cout << "the rod on its edge against the truth: " << on_edge_mm << " mm\n";
+  EXPECT_LT(on_edge_mm, 1.5);
 }
 
 }  // namespace

@@ -191,6 +191,63 @@ TEST(RoughNeighbours, ARodLiesWithItsFacesCentreWhereItsCandidateIs) {
   }
 }
 
+// A candidate an on-edge overview model found stands on its edge, turned from how the model
+// was trained by its image angle, its taught face's centre where the candidate is; once.
+TEST(RoughNeighbours, ACandidateOfAnOnEdgeModelStandsOnItsEdge) {
+  use_source_config();
+  const auto cell = reference_cell();
+  const auto rod = std::make_shared<const sim::PartModel>(sim::make_part_model(
+      sim::load_part(config::default_config_path("parts/connecting_rod.yaml"))));
+  const Eigen::Vector3d face = sim::taught_face_centre(rod->part);
+  const auto overview = cell::overview_camera_pose(cell);
+  const Eigen::Isometry3d trained =
+      cell.bin.pose * Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()) * sim::on_edge(rod->mesh);
+  const std::vector<grasp_planner::RegisteredPart> parts{
+      {rod, Eigen::Isometry3d::Identity(), face, {{1, (overview.inverse() * trained).linear()}}}};
+  msg::Candidates cs;
+  cs.items = {candidate(1, {0.60, 0.05, 0.03}, 0.2, "connecting_rod"),
+              candidate(2, {0.70, -0.05, 0.0}, 0, "connecting_rod")};
+  cs.items[0].model_id = 1;
+  const auto others = grasp_planner::rough_neighbours(cs, 2, parts, overview, cell.bin, 0.005, {});
+  ASSERT_EQ(others.size(), 1u);
+  const Eigen::Isometry3d pose = geometry::from_msg(others[0].pose);
+  EXPECT_NEAR(pose.linear().col(2).dot(Eigen::Vector3d::UnitZ()), 0, 1e-9) << "on its edge";
+  EXPECT_TRUE((pose * face).isApprox(Eigen::Vector3d(0.60, 0.05, 0.03), 1e-9));
+  // Looking down, a positive image angle turns it clockwise seen from above.
+  const Eigen::Vector3d x = pose.linear().col(0);
+  EXPECT_NEAR(std::atan2(x.y(), x.x()), 0.5 - 0.2, 1e-9);
+}
+
+TEST(SeenAsTarget, OnlyAroundATargetStandingOnItsEdgeAndOnlyOverItsOutline) {
+  use_source_config();
+  const auto cell = reference_cell();
+  const auto rod = sim::make_part_model(
+      sim::load_part(config::default_config_path("parts/connecting_rod.yaml")));
+  const Eigen::Isometry3d standing = cell.bin.pose * Eigen::Translation3d(0.0, 0.02, 0) *
+                                     Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()) *
+                                     sim::on_edge(rod.mesh);
+  const auto at = [&](const Eigen::Vector3d& in_part, double up) -> Eigen::Vector3d {
+    return standing * in_part + Eigen::Vector3d(0, 0, up);
+  };
+  msg::Candidates cs;
+  const auto add = [&](std::uint32_t id, const Eigen::Vector3d& p) {
+    cs.items.push_back(candidate(id, {p.x(), p.y(), p.z()}, 0, "connecting_rod"));
+  };
+  add(1, at({0.075, 0, 0.01}, 0));         // the target itself
+  add(2, at({0.03, 0, 0.01}, -0.02));      // seen again by another model, lower
+  add(3, at({0.075, 0, 0.01 + 0.06}, 0));  // 60 mm beside it, across its plane
+  add(4, at({0.23, 0, 0.01}, 0));          // beyond its small end
+  const auto seen = grasp_planner::seen_as_target(cs, 1, standing, rod.mesh, cell.bin, 0.015);
+  EXPECT_EQ(seen, (std::set<std::uint32_t>{2}));
+  const Eigen::Isometry3d flat = cell.bin.pose * Eigen::Translation3d(0.0, 0.02, 0);
+  EXPECT_TRUE(grasp_planner::seen_as_target(cs, 1, flat, rod.mesh, cell.bin, 0.015).empty())
+      << "a part may lie on top of one lying flat";
+  const Eigen::Isometry3d leaning = flat * Eigen::AngleAxisd(70 * std::numbers::pi / 180,
+                                                             Eigen::Vector3d::UnitX());
+  EXPECT_TRUE(grasp_planner::seen_as_target(cs, 1, leaning, rod.mesh, cell.bin, 0.015).empty())
+      << "nor of one leaning on it (a hub propped at 70 deg)";
+}
+
 // What a camera above could measure of a part: points about 4 mm apart on its faces that look
 // up, in the base frame.
 void add_upward_surface(const sim::Mesh& mesh, const Eigen::Isometry3d& pose,

@@ -65,6 +65,9 @@ struct RegisteredModel {
   // The part in the camera frame when the model was trained (a match turns it about the
   // optical axis). Files without it: the reference pose, seen from the reference flange.
   std::optional<Eigen::Isometry3d> part_in_camera;
+  // An overview model of the part standing on its edge (sim::on_edge), whose faces' features
+  // a view from above does not see: its fine search is pose::fit_edge_stance.
+  bool on_edge = false;
 };
 
 // A taught grasp, as stored by the preparatory stage: the tool pose on the reference part in

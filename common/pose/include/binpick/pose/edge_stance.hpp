@@ -73,6 +73,10 @@ struct EdgeStanceFitOptions {
   double max_height_offset = 0.012;  // [m] of the stance from the floor
   int coarse_matches = 3;            // the matcher's best followed (each also turned 180°)
   double slide_range = 0.03;         // [m] each is slid along its length, either way
+  // > 0: the floor's half sizes along its x and y (a bin's inner floor, its frame at the
+  // centre). A stance whose top reaches beyond them is not taken: a wall's top, seen from
+  // above, is a long strip like a rod's edge.
+  Eigen::Vector2d floor_half_size = Eigen::Vector2d::Zero();  // [m]
 };
 
 struct EdgeStanceFit {

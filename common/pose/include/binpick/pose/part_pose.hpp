@@ -33,6 +33,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -41,11 +42,14 @@
 #include "binpick/cell/cell_data.hpp"
 #include "binpick/geometry/camera.hpp"
 #include "binpick/sim/part.hpp"
+#include "binpick/sim/pile.hpp"
 #include "binpick/vision/circle_feature.hpp"
 #include "binpick/vision/object_frame.hpp"
 #include "binpick/vision/shape_model.hpp"
 
 namespace binpick::pose {
+
+class EdgeStance;
 
 // The calibrated rig of a cell folder: stereo.yaml's cameras and right_in_left with
 // hand_eye.yaml's left_in_flange. Throws config::ConfigError naming the file and problem.
@@ -100,6 +104,9 @@ struct PoseHint {
   // The face the overview match showed (model_face of the winning overview model): the fine
   // models of that face are searched first, the others only when none of them is found.
   std::optional<sim::Face> face;
+  // The overview model that found it is of the part standing on its edge
+  // (cell::RegisteredModel::on_edge): the pose is fit_edge_stance's, no face's features.
+  bool on_edge = false;
 };
 
 struct FineSearchOptions {
@@ -125,6 +132,9 @@ struct FineSearchOptions {
   int threads = 2;            // of the matcher (vision::SearchOptions::threads)
   vision::CircleFeatureOptions circle;
   vision::ObjectFrameOptions frame;
+  // The cell's bin: a part standing on its edge stands on its floor, inside its walls
+  // (EdgeStanceFitOptions::floor_half_size). Unset: on the floor the reference part lay on.
+  std::optional<sim::Bin> bin;
 };
 
 struct PartPose {
@@ -187,6 +197,8 @@ class PartPoseEstimator {
   // Else, the face whose rim lies inside the other's outline (the brake disc's hat), if any:
   // an edge along it shows that face looks up (face_rim.hpp).
   std::optional<std::pair<sim::Face, sim::Rim>> inner_rim_;
+  // The stances on its edge, for a part registered standing so (an overview model on_edge).
+  std::shared_ptr<const EdgeStance> edge_stance_;
   vision::ShapeMatcher matcher_;
 };
 
