@@ -38,7 +38,7 @@ settings file (every key optional):
   threads: 2                 # of the matcher
   surface:                   # what the frame shows, for the planner's collision checks
     measure: true            # false: PoseEstimate.surface stays empty
-    image_scale: 0.25        # of the images block-matched (0.25..1)
+    image_scale: 0.5         # of the images block-matched (0.25..1)
     depth_mm: [300, 700]     # from the left camera, the range searched (default: 200 mm
                              # either side of the registered fine models' distances)
     cell_mm: 4               # one point per cell of this grid
