@@ -6,11 +6,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -47,6 +49,22 @@ constexpr double pile_scale_max = 1.25;
 constexpr int pile_max_candidates = 512;
 // Such a part also scores lower on the coarse levels than it will at the end.
 constexpr double pile_coarse_score_slack = 0.15;
+
+// The views of "gpm_views": tilted this much (between them the parts up to the 30 deg that
+// count), in four directions over the face's period: 90 deg apart for a rod, 18 deg for a
+// five-hole hub; a plain ring in one.
+constexpr double view_tilt_deg[] = {12, 24};
+constexpr int view_directions = 4;
+
+std::vector<scenes::TeachTilt> view_tilts(int symmetry) {
+  std::vector<scenes::TeachTilt> out;
+  const int directions = symmetry == 0 ? 1 : view_directions;
+  const double period_deg = symmetry == 0 ? 360 : 360.0 / symmetry;
+  for (const double tilt : view_tilt_deg) {
+    for (int k = 0; k < directions; ++k) out.push_back({tilt, k * period_deg / directions});
+  }
+  return out;
+}
 
 const char* const part_names[] = {"wheel_hub", "brake_disc", "connecting_rod"};
 
@@ -126,8 +144,13 @@ std::string describe(const Detection& d) {
 // 3 px and 3° of its truth or, for a part that does not count, near its face centre or on
 // its pixels (a tilted or hidden part's pattern lies off its face centre by more than the
 // tolerance; the centre of a disc's face is its bore, which shows what lies below).
+// What the matcher scores about a missed part's truth (appended to its line), to tell a
+// search that passed it by from a pose the model does not fit.
+using MissProbe = std::function<std::string(const scenes::PartTruth&, double expected_angle_deg)>;
+
 Tally score_scene(const scenes::Scene& scene, const scenes::TrainedPattern& pattern,
-                  std::vector<Detection> detections, std::vector<std::string>* failures) {
+                  std::vector<Detection> detections, std::vector<std::string>* failures,
+                  const MissProbe& probe = {}) {
   Tally t;
   t.scenes = 1;
   std::sort(detections.begin(), detections.end(),
@@ -226,6 +249,7 @@ Tally score_scene(const scenes::Scene& scene, const scenes::TrainedPattern& patt
         }
       }
       if (nearest && nearest_distance < 30) text += "; nearest " + describe(*nearest);
+      if (probe) text += probe(parts[i], expected[i]);
       failures->push_back(text);
     }
   }
@@ -233,6 +257,43 @@ Tally score_scene(const scenes::Scene& scene, const scenes::TrainedPattern& patt
 }
 
 // --- gpm ---------------------------------------------------------------------------------
+
+// The best match the search's own options allow within a few pixels, degrees and per cent
+// of a part's truth, down to a score of 0.2, rigid and tilted: "; at its truth: rigid 0.62
+// (1.4 px), tilted 0.71 (0.5 px)".
+std::string probe_truth(vision::ShapeMatcher& matcher, const cv::Mat& image,
+                        const vision::ShapeModel& model, const vision::SearchOptions& options,
+                        const scenes::PartTruth& t, double expected_deg) {
+  constexpr int half_px = 4;
+  vision::SearchOptions o = options;
+  o.view_groups.clear();  // the flat model alone
+  o.min_score = 0.2;
+  o.angle_start_deg = expected_deg - 2 * hit_deg;
+  o.angle_extent_deg = 4 * hit_deg;
+  o.scale_min = std::min(options.scale_min, t.scale * 0.97);
+  o.scale_max = std::max(options.scale_max, t.scale * 1.03);
+  const cv::Rect around(static_cast<int>(t.centre_px.x()) - half_px,
+                        static_cast<int>(t.centre_px.y()) - half_px, 2 * half_px + 1,
+                        2 * half_px + 1);
+  o.roi = around & cv::Rect(0, 0, image.cols, image.rows);
+  std::string text = "; at its truth:";
+  for (const double tilt_deg : {0.0, 30.0}) {
+    o.max_tilt_deg = tilt_deg;
+    const auto found =
+        o.roi.empty() ? std::vector<vision::Match>{} : matcher.find(image, {model}, o);
+    char part[64];
+    if (found.empty()) {
+      std::snprintf(part, sizeof part, " %s none", tilt_deg > 0 ? "tilted" : "rigid");
+    } else {
+      std::snprintf(
+          part, sizeof part, " %s %.2f (%.1f px)", tilt_deg > 0 ? "tilted" : "rigid",
+          found.front().score,
+          std::hypot(found.front().x_px - t.centre_px.x(), found.front().y_px - t.centre_px.y()));
+    }
+    text += part;
+  }
+  return text;
+}
 
 std::vector<Detection> to_detections(const std::vector<vision::Match>& matches) {
   std::vector<Detection> out;
@@ -493,13 +554,31 @@ int run_detector_bench(const DetectorBenchOptions& o) {
               << patterns.back().roi.height << ", " << m.levels.size() << " levels, "
               << (m.levels.empty() ? 0 : m.levels.front().points.size()) << " points\n";
   }
+  // The fourth run ("gpm_views") adds multiple pattern registration (paper Fig. 7): each part
+  // also taught tilted, as it lies askew on a pile.
+  std::vector<std::vector<scenes::TrainedPattern>> views(part_count);
+  std::vector<std::vector<vision::ShapeModel>> view_models(part_count);
+  for (std::size_t i = 0; i < part_count; ++i) {
+    views[i].push_back(patterns[i]);
+    // One contrast for all views of a part: the search's edges are those of the strictest.
+    vision::ModelOptions view_options;
+    view_options.contrast = patterns[i].model.contrast;
+    view_options.min_contrast = patterns[i].model.min_contrast;
+    for (const auto& tilt : view_tilts(patterns[i].symmetry)) {
+      views[i].push_back(generator.train_pattern(i, view_options, tilt));
+    }
+    for (const auto& v : views[i]) view_models[i].push_back(v.model);
+  }
+  std::cerr << "  views: " << views[0].size() << " (" << part_names[0] << "), " << views[1].size()
+            << " (" << part_names[1] << "), " << views[2].size() << " (" << part_names[2]
+            << ") models, tilted " << view_tilt_deg[0] << " and " << view_tilt_deg[1] << " deg\n";
   const int guil_scenes = o.guil_scenes < 0 ? o.scenes : std::min(o.guil_scenes, o.scenes);
   const int template_scenes =
       o.template_scenes < 0 ? o.scenes : std::min(o.template_scenes, o.scenes);
   std::vector<std::unique_ptr<GuilDetector>> guils(part_count);
   std::vector<std::unique_ptr<TemplateBank>> banks(part_count);
 
-  vision::ShapeMatcher matcher;
+  vision::ShapeMatcher matcher, probe_matcher;
   vision::SearchOptions search;
   search.min_score = o.min_score;
   search.threads = o.threads;
@@ -514,15 +593,18 @@ int run_detector_bench(const DetectorBenchOptions& o) {
   pile.polarity = vision::Polarity::ignore;
   pile.max_candidates = pile_max_candidates;
   pile.coarse_score_slack = pile_coarse_score_slack;
+  std::vector<std::vector<vision::ShapeModel>> flat_model(part_count);
+  for (std::size_t i = 0; i < part_count; ++i) flat_model[i] = {patterns[i].model};
 
   // [method][part]
   std::map<std::string, std::vector<Tally>> tallies;
-  for (const char* m : {"gpm", "gpm_scaled", "gpm_pile", "opencv_guil", "opencv_matchtemplate"}) {
+  for (const char* m :
+       {"gpm", "gpm_scaled", "gpm_pile", "gpm_views", "opencv_guil", "opencv_matchtemplate"}) {
     tallies[m].resize(part_count);
   }
   // gpm on the peers' scenes only, for a like-for-like comparison.
   std::vector<Tally> gpm_on_guil(part_count), gpm_on_template(part_count);
-  std::vector<std::string> failures, pile_failures;
+  std::vector<std::string> failures, pile_failures, views_failures;
   double scene_ms_total = 0;
 
   for (int i = 0; i < o.scenes; ++i) {
@@ -544,9 +626,18 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     auto run_gpm = [&](const char* name, const vision::SearchOptions& options,
                        std::vector<std::string>* misses) {
       const auto start = Clock::now();
-      matches = matcher.find(scene.view.grey, {pattern.model}, options);
+      const bool all_views = std::string(name) == "gpm_views";
+      matches = matcher.find(scene.view.grey, all_views ? view_models[p] : flat_model[p], options);
       const double ms = ms_since(start);
-      auto t = score_scene(scene, pattern, to_detections(matches), misses);
+      // A view's angle is of its own x axis in its teach image: as the flat model's.
+      for (auto& m : matches) {
+        m.angle_deg += views[p][static_cast<std::size_t>(m.model_id)].x_axis_angle_deg -
+                       pattern.x_axis_angle_deg;
+      }
+      const MissProbe probe = [&](const scenes::PartTruth& t, double expected_deg) {
+        return probe_truth(probe_matcher, scene.view.grey, pattern.model, options, t, expected_deg);
+      };
+      auto t = score_scene(scene, pattern, to_detections(matches), misses, probe);
       t.ms.push_back(ms);
       tallies[name][p].add(t);
       return t;
@@ -555,12 +646,17 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     const auto drawn = matches;  // by --save
     const auto gpm_scaled = run_gpm("gpm_scaled", scaled, nullptr);
     const auto gpm_pile = run_gpm("gpm_pile", pile, &pile_failures);
+    vision::SearchOptions views_search = pile;
+    views_search.view_groups = {std::vector<int>(view_models[p].size())};
+    std::iota(views_search.view_groups[0].begin(), views_search.view_groups[0].end(), 0);
+    const auto gpm_views = run_gpm("gpm_views", views_search, &views_failures);
     std::fprintf(stderr,
                  "  gpm: %d/%d found, %d false, %.1f ms (scale +-10 %%: %d found, %.1f ms; pile "
-                 "search: %d found, %d false, %.1f ms)\n",
+                 "search: %d found, %d false, %.1f ms; with views: %d found, %d false, %.1f ms)\n",
                  gpm.found, gpm.counted, gpm.false_positives, gpm.ms.front(), gpm_scaled.found,
                  gpm_scaled.ms.front(), gpm_pile.found, gpm_pile.false_positives,
-                 gpm_pile.ms.front());
+                 gpm_pile.ms.front(), gpm_views.found, gpm_views.false_positives,
+                 gpm_views.ms.front());
     if (!o.save_dir.empty()) save_scene(o.save_dir, scene, pattern, drawn);
 
     // A peer on this scene, and gpm's tally on the same scenes for a like-for-like figure.
@@ -648,7 +744,8 @@ int run_detector_bench(const DetectorBenchOptions& o) {
       100 * min_visible, max_tilt_deg, hit_px, hit_deg, error_max_tilt_deg);
   std::printf("%-22s %-15s %6s %7s %5s %4s %6s %9s %7s %9s %10s\n", "method", "part", "scenes",
               "counted", "found", "FP", "recall", "precision", "pos_px", "angle_deg", "median_ms");
-  const char* order[] = {"gpm", "gpm_scaled", "gpm_pile", "opencv_matchtemplate", "opencv_guil"};
+  const char* order[] = {"gpm",       "gpm_scaled",           "gpm_pile",
+                         "gpm_views", "opencv_matchtemplate", "opencv_guil"};
   for (const char* method : order) {
     for (std::size_t p = 0; p < part_count; ++p) {
       if (tallies[method][p].scenes) print_row(method, part_names[p], tallies[method][p]);
@@ -675,9 +772,11 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     std::printf("gpm misses and false positives (%zu):\n", failures.size());
     for (const auto& f : failures) std::printf("  %s\n", f.c_str());
   }
-  if (!pile_failures.empty()) {
-    std::printf("gpm_pile misses and false positives (%zu):\n", pile_failures.size());
-    for (const auto& f : pile_failures) std::printf("  %s\n", f.c_str());
+  for (const auto& [method, list] :
+       {std::pair{"gpm_pile", &pile_failures}, std::pair{"gpm_views", &views_failures}}) {
+    if (list->empty()) continue;
+    std::printf("%s misses and false positives (%zu):\n", method, list->size());
+    for (const auto& f : *list) std::printf("  %s\n", f.c_str());
   }
   const double total_s = ms_since(bench_start) / 1000;
   std::printf("took %.0f s (scene piling, rendering and truth %.0f s)\n", total_s,
@@ -697,15 +796,21 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     methods["gpm"]["median_ms_scaled"] = number_or_null(median(totals["gpm_scaled"].ms));
     methods["gpm"]["recall_scaled"] = number_or_null(totals["gpm_scaled"].recall());
     methods["gpm"]["precision_scaled"] = number_or_null(totals["gpm_scaled"].precision());
-    json pile_json = tally_json(totals["gpm_pile"]);
-    for (std::size_t p = 0; p < part_count; ++p) {
-      pile_json["parts"][part_names[p]] = tally_json(tallies["gpm_pile"][p]);
+    for (const char* run : {"gpm_pile", "gpm_views"}) {
+      json run_json = tally_json(totals[run]);
+      for (std::size_t p = 0; p < part_count; ++p) {
+        run_json["parts"][part_names[p]] = tally_json(tallies[run][p]);
+      }
+      run_json["scale_min"] = pile_scale_min;
+      run_json["scale_max"] = pile_scale_max;
+      run_json["max_candidates_per_model"] = pile_max_candidates;
+      run_json["coarse_score_slack"] = pile_coarse_score_slack;
+      methods["gpm"][std::string(run) == "gpm_pile" ? "pile" : "views"] = run_json;
     }
-    pile_json["scale_min"] = pile_scale_min;
-    pile_json["scale_max"] = pile_scale_max;
-    pile_json["max_candidates"] = pile_max_candidates;
-    pile_json["coarse_score_slack"] = pile_coarse_score_slack;
-    methods["gpm"]["pile"] = pile_json;
+    json view_counts;
+    for (std::size_t p = 0; p < part_count; ++p) view_counts[part_names[p]] = views[p].size();
+    methods["gpm"]["views"]["models"] = view_counts;
+    methods["gpm"]["views"]["tilts_deg"] = view_tilt_deg;
     json planar_parts;
     for (std::size_t p = 0; p < part_count; ++p) {
       planar_parts[part_names[p]] = {{"found", planar_found[p]},

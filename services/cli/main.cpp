@@ -48,7 +48,9 @@ verbs:
   bench detector    the pattern matcher (gpm) against OpenCV's GeneralizedHoughGuil and a
                     rotated matchTemplate bank on seeded bin scenes of the reference cell
                     (wheel hub, brake disc, connecting rod): recall, precision, position and
-                    angle RMS, median ms per image; and gpm's precision on the planar set
+                    angle RMS, median ms per image; gpm as the detector searches piles
+                    (scale, polarity ignored), and so with each part also taught tilted
+                    (views, multiple pattern registration); gpm's precision on the planar set
 
   sim render        a seeded pile of parts in the cell's bin, rendered by the simulated
                     stereo camera: left.png, right.png, depth_left.png, ids_left.png and

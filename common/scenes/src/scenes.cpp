@@ -296,15 +296,28 @@ PlanarScene SceneGenerator::planar_scene(std::size_t part_index, std::uint64_t s
 }
 
 TrainedPattern SceneGenerator::train_pattern(std::size_t part_index,
-                                             const vision::ModelOptions& options) {
+                                             const vision::ModelOptions& options,
+                                             const TeachTilt& tilt) {
   if (part_index >= parts_.size()) throw std::invalid_argument("train_pattern: part_index");
+  if (!(tilt.tilt_deg >= 0 && tilt.tilt_deg < 90)) {
+    throw std::invalid_argument("train_pattern: tilt_deg: expected [0, 90)");
+  }
   const auto& part = parts_[part_index];
   const TaughtFace face = taught_face(part.part);
 
   const Eigen::Vector3d hit = cell_.bin.pose.inverse() * taught_centre(face);
+  // Turned about the face's centre, then raised until its lowest point is on the floor.
+  const double direction = tilt.direction_deg * M_PI / 180;
+  const Eigen::Vector3d axis(std::cos(direction), std::sin(direction), 0);
+  const Eigen::Isometry3d turned = Eigen::Translation3d(face.centre) *
+                                   Eigen::AngleAxisd(tilt.tilt_deg * M_PI / 180, axis) *
+                                   Eigen::Translation3d(-face.centre);
+  double lowest = 0;
+  for (const auto& v : part.mesh.vertices) lowest = std::min(lowest, (turned * v).z());
   sim::PilePart placed;
-  placed.pose = cell_.bin.pose *
-                Eigen::Translation3d(hit.x() - face.centre.x(), hit.y() - face.centre.y(), 0);
+  placed.pose =
+      cell_.bin.pose *
+      Eigen::Translation3d(hit.x() - face.centre.x(), hit.y() - face.centre.y(), -lowest) * turned;
 
   auto meshes = scene_.bin();
   meshes.push_back({&part.mesh, placed.pose, 1, part.part.look.albedo});

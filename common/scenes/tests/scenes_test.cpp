@@ -175,5 +175,19 @@ TEST(TrainPattern, PutsTheOriginOnTheFaceCentre) {
   EXPECT_NEAR(p.origin_px.y, g.camera().cy, 1);
 }
 
+TEST(TrainPattern, ATiltedViewIsForeshortenedAcrossItsAxis) {
+  auto& g = generator();
+  const auto flat = g.train_pattern(hub);
+  // Turned 24 deg about the part's x axis, which the teach image shows along its rows.
+  const auto tilted = g.train_pattern(hub, {}, {24, 0});
+  ASSERT_LT(std::abs(flat.x_axis_angle_deg), 2);
+  EXPECT_NEAR(tilted.x_axis_angle_deg, flat.x_axis_angle_deg, 2);
+  EXPECT_NEAR(tilted.roi.width, flat.roi.width, 4);
+  EXPECT_NEAR(tilted.roi.height, flat.roi.height * std::cos(24 * M_PI / 180), 4);
+  EXPECT_TRUE(tilted.roi.contains(cv::Point(tilted.origin_px)));
+  EXPECT_THROW(g.train_pattern(hub, {}, {90, 0}), std::invalid_argument);
+  EXPECT_THROW(g.train_pattern(hub, {}, {-1, 0}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace binpick::scenes

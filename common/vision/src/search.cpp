@@ -60,6 +60,9 @@ constexpr int coarse_tracking_level = 3;
 // Coarse peaks this far below the best angle at their position are dropped.
 constexpr float angle_peak_margin = 0.1f;
 constexpr float max_rigid_radius_px = 32;
+// The level from which the views of a group are told apart (SearchOptions::view_groups).
+constexpr int view_level = 2;
+constexpr int refined_views_per_position = 2;
 // Matches whose origins are closer than this fraction of the model's narrow half-width are one
 // part.
 constexpr double duplicate_origin_fraction = 0.25;
@@ -96,6 +99,20 @@ void validate(const cv::Mat& image, const std::vector<ShapeModel>& models, const
   if (!(o.max_tilt_deg >= 0 && o.max_tilt_deg <= 60))
     fail("options.max_tilt_deg: expected [0, 60]");
   if (o.threads < 1) fail("options.threads: expected >= 1");
+  std::vector<char> grouped(models.size(), 0);
+  for (std::size_t g = 0; g < o.view_groups.size(); ++g) {
+    const std::string name = "options.view_groups[" + std::to_string(g) + "]";
+    if (o.view_groups[g].empty()) fail(name + ": empty");
+    for (const int m : o.view_groups[g]) {
+      if (m < 0 || static_cast<std::size_t>(m) >= models.size()) {
+        fail(name + ": model " + std::to_string(m) + " is not among the " +
+             std::to_string(models.size()) + " models");
+      }
+      if (grouped[static_cast<std::size_t>(m)]++) {
+        fail(name + ": model " + std::to_string(m) + " is in two groups");
+      }
+    }
+  }
   const cv::Rect whole(0, 0, image.cols, image.rows);
   if (!o.roi.empty() && (o.roi & whole) != o.roi) fail("options.roi: outside the image");
 }
@@ -784,56 +801,125 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   prepare(image, models, options, b);
   const cv::Rect roi = options.roi.empty() ? cv::Rect(0, 0, image.cols, image.rows) : options.roi;
 
+  // The views of its group a model's candidates are tracked with (none: it is in no group or
+  // not its first model, whose coarse levels stand for the group's).
+  std::vector<const std::vector<int>*> views_of(models.size(), nullptr);
+  std::vector<char> searched(models.size(), 1);
+  std::vector<int> group_of(models.size());  // its group's first model, or the model itself
+  std::iota(group_of.begin(), group_of.end(), 0);
+  for (const auto& group : options.view_groups) {
+    for (const int m : group) {
+      searched[static_cast<std::size_t>(m)] = 0;
+      group_of[static_cast<std::size_t>(m)] = group.front();
+    }
+    searched[static_cast<std::size_t>(group.front())] = 1;
+    if (group.size() > 1) views_of[static_cast<std::size_t>(group.front())] = &group;
+  }
   b.candidates.clear();
   for (std::size_t m = 0; m < models.size(); ++m) {
-    coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
+    if (searched[m]) coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
   }
   std::sort(b.candidates.begin(), b.candidates.end(),
             [](const Pose& a, const Pose& c) { return a.score > c.score; });
   const auto budget = static_cast<std::size_t>(options.max_candidates);
   if (b.candidates.size() > budget) b.candidates.resize(budget);
 
-  // Each candidate is followed down the levels on its own (and in parallel).
-  std::vector<char> alive(b.candidates.size(), 0);
-  for_each_parallel(
-      static_cast<int>(b.candidates.size()), options.threads, b,
-      [&](int i, Buffers::Worker& worker) {
-        Pose& pose = b.candidates[static_cast<std::size_t>(i)];
-        const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
-        // The coarsest level localises least well, along an elongated part's axis worst (its
-        // ends decide there): the first step down looks four pixels around.
-        // Tilted, the rigid model fits coarse levels only: the least-squares fit takes over on
-        // the finest level of radius <= max_rigid_radius_px.
-        const int top = static_cast<int>(model.levels.size()) - 1;
-        int last = std::min(1, top);
-        if (options.max_tilt_deg > 0) {
-          while (last < top &&
-                 model.levels[static_cast<std::size_t>(last)].radius_px > max_rigid_radius_px)
-            ++last;
-        }
-        bool tracked = true;
-        for (int level = top - 1; level >= last && tracked; --level) {
-          tracked = track(model, level, level == top - 1 ? 4 : 1, options, pose, b, worker.offsets);
-        }
-        pose.level = last;
-        alive[static_cast<std::size_t>(i)] = tracked ? 1 : 0;
-      });
+  // Each candidate is followed down the levels on its own (and in parallel): a candidate of
+  // a group's first model down to the level its views are told apart on, where it becomes one
+  // candidate per view, each followed on down (two passes; `first` marks the first).
+  // The coarsest level localises least well, along an elongated part's axis worst (its ends
+  // decide there): the first step down looks four pixels around. Tilted, the rigid model fits
+  // coarse levels only: the least-squares fit takes over on the finest level of radius <=
+  // max_rigid_radius_px.
+  auto finest_tracked = [&](const ShapeModel& model) {
+    const int top = static_cast<int>(model.levels.size()) - 1;
+    int last = std::min(1, top);
+    if (options.max_tilt_deg > 0) {
+      while (last < top &&
+             model.levels[static_cast<std::size_t>(last)].radius_px > max_rigid_radius_px) {
+        ++last;
+      }
+    }
+    return last;
+  };
+  auto views_from = [&](const Pose& p) {
+    return std::min(view_level,
+                    static_cast<int>(models[static_cast<std::size_t>(p.model)].levels.size()) - 2);
+  };
+  auto follow = [&](std::vector<Pose>& poses, bool first) {
+    std::vector<char> alive(poses.size(), 0);
+    for_each_parallel(
+        static_cast<int>(poses.size()), options.threads, b, [&](int i, Buffers::Worker& worker) {
+          Pose& pose = poses[static_cast<std::size_t>(i)];
+          const ShapeModel& model = models[static_cast<std::size_t>(pose.model)];
+          const bool grouped = views_of[static_cast<std::size_t>(pose.model)];
+          const int top = static_cast<int>(model.levels.size()) - 1;
+          const int last = finest_tracked(model);
+          const int from = first ? top - 1 : pose.level - 1;
+          const int to = first && grouped ? std::max(last, views_from(pose) + 1) : last;
+          bool tracked = true;
+          for (int level = from; level >= to && tracked; --level) {
+            tracked =
+                track(model, level, level == top - 1 ? 4 : 1, options, pose, b, worker.offsets);
+            if (tracked) pose.level = level;
+          }
+          alive[static_cast<std::size_t>(i)] = tracked ? 1 : 0;
+        });
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      if (alive[i]) poses[n++] = poses[i];
+    }
+    poses.resize(n);
+  };
+  follow(b.candidates, true);
+  // Coarse peaks often converge on one pose: each is split into the views once.
+  std::sort(b.candidates.begin(), b.candidates.end(), [](const Pose& a, const Pose& c) {
+    return std::tie(a.model, a.level, a.x, a.y, a.angle, a.scale) <
+           std::tie(c.model, c.level, c.x, c.y, c.angle, c.scale);
+  });
+  b.candidates.erase(std::unique(b.candidates.begin(), b.candidates.end(),
+                                 [](const Pose& a, const Pose& c) {
+                                   return a.model == c.model && a.level == c.level && a.x == c.x &&
+                                          a.y == c.y && a.angle == c.angle && a.scale == c.scale;
+                                 }),
+                     b.candidates.end());
   b.tracked.clear();
-  for (std::size_t i = 0; i < b.candidates.size(); ++i) {
-    if (alive[i]) b.tracked.push_back(b.candidates[i]);
+  std::vector<Pose> by_view;
+  for (const Pose& p : b.candidates) {
+    const auto* views = views_of[static_cast<std::size_t>(p.model)];
+    if (!views || p.level > views_from(p) + 1) {
+      b.tracked.push_back(p);
+      continue;
+    }
+    for (const int v : *views) {
+      if (static_cast<int>(models[static_cast<std::size_t>(v)].levels.size()) <= p.level) continue;
+      Pose q = p;
+      q.model = v;
+      by_view.push_back(q);
+    }
   }
+  follow(by_view, false);
+  b.tracked.insert(b.tracked.end(), by_view.begin(), by_view.end());
 
   // Several coarse candidates often converge on one part (at each angle of a symmetric one):
   // refine the best of those at one position only; matches this close are one part anyway.
+  // Of a group's views there, the best two: the view tracked best is not always the one
+  // that fits best (on `binpick bench detector`'s piles, one lost 4 of the 64 parts two find).
   std::sort(b.tracked.begin(), b.tracked.end(),
             [](const Pose& a, const Pose& c) { return a.score > c.score; });
   b.refined.clear();
   for (const Pose& pose : b.tracked) {
-    const bool repeated = std::any_of(b.refined.begin(), b.refined.end(), [&](const Pose& p) {
-      return p.model == pose.model && p.level == pose.level && std::abs(p.x - pose.x) <= 1 &&
-             std::abs(p.y - pose.y) <= 1;
-    });
-    if (!repeated) b.refined.push_back(pose);
+    int same_model = 0, same_group = 0;
+    for (const Pose& p : b.refined) {
+      if (p.level != pose.level || std::abs(p.x - pose.x) > 1 || std::abs(p.y - pose.y) > 1)
+        continue;
+      same_model += p.model == pose.model ? 1 : 0;
+      same_group += group_of[static_cast<std::size_t>(p.model)] ==
+                            group_of[static_cast<std::size_t>(pose.model)]
+                        ? 1
+                        : 0;
+    }
+    if (same_model == 0 && same_group < refined_views_per_position) b.refined.push_back(pose);
   }
 
   const bool ignore = options.polarity == Polarity::ignore;

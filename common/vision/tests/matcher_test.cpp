@@ -595,6 +595,43 @@ TEST(Search, OfSeveralModelsTheRightOneWinsAtEachPart) {
   }
 }
 
+TEST(Search, ViewsOfAPartSearchedAsAGroupFindATiltedPartByItsTiltedView) {
+  // Multiple pattern registration: the part taught flat and taught tilted, as two views.
+  constexpr double tilt_deg = 28, axis_deg = 35;
+  const ShapeModel tilted_view = train(tilted(disc_part(), tilt_deg, axis_deg), {.name = "t"});
+  const Pose at_tilt{80.4, 80.2, 25}, flat{240.7, 79.6, -60};
+  const cv::Mat image =
+      draw({320, 161}, {{tilted(disc_part(), tilt_deg, axis_deg), at_tilt}, {disc_part(), flat}});
+  const std::vector<ShapeModel> views{model_a(), tilted_view};
+  SearchOptions grouped;
+  grouped.view_groups = {{0, 1}};
+  const auto matches = find_shape_models(image, views, grouped);
+  ASSERT_EQ(matches.size(), 2u);
+  const Match* m_tilt = nearest(matches, at_tilt);
+  const Match* m_flat = nearest(matches, flat);
+  ASSERT_TRUE(m_tilt && m_flat);
+  EXPECT_EQ(m_tilt->model_id, 1) << describe(*m_tilt);
+  EXPECT_EQ(m_flat->model_id, 0) << describe(*m_flat);
+  for (const auto& [m, truth] : {std::pair{m_tilt, at_tilt}, std::pair{m_flat, flat}}) {
+    EXPECT_LE(position_error_px(*m, truth), position_bound_px) << describe(*m);
+    EXPECT_LE(angle_error_deg(m->angle_deg, truth.angle_deg), angle_bound_deg) << describe(*m);
+  }
+  // The flat view alone fits the tilted part far worse; the views searched one by one find
+  // what the group finds.
+  const auto flat_alone = find_shape_models(image, {model_a()}, {.min_score = 0.3});
+  const Match* flat_at_tilt = nearest(flat_alone, at_tilt);
+  if (flat_at_tilt) {
+    EXPECT_LT(flat_at_tilt->score, m_tilt->score - 0.1) << describe(*flat_at_tilt);
+  }
+  const auto one_by_one = find_shape_models(image, views);
+  ASSERT_EQ(one_by_one.size(), matches.size());
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    EXPECT_EQ(one_by_one[i].model_id, matches[i].model_id);
+    EXPECT_NEAR(one_by_one[i].x_px, matches[i].x_px, 1e-6);
+    EXPECT_NEAR(one_by_one[i].y_px, matches[i].y_px, 1e-6);
+  }
+}
+
 TEST(Search, AnAngleRangeFindsOnlyPartsTurnedWithinIt) {
   // Two of them lie just outside the ranges below (-10 deg = 350 deg).
   const std::vector<Pose> truth{
@@ -764,6 +801,16 @@ TEST(Errors, BadSearchInputsNameTheArgument) {
   EXPECT_NE(with([](SearchOptions& o) { o.max_candidates = 0; }).find("max_candidates"),
             std::string::npos);
   EXPECT_NE(with([](SearchOptions& o) { o.coarse_score_slack = -0.1; }).find("coarse_score_slack"),
+            std::string::npos);
+  EXPECT_NE(with([](SearchOptions& o) { o.view_groups = {{}}; }).find("view_groups[0]: empty"),
+            std::string::npos);
+  EXPECT_NE(with([](SearchOptions& o) {
+              o.view_groups = {{0, 1}};
+            }).find("view_groups[0]: model 1 is not among the 1 models"),
+            std::string::npos);
+  EXPECT_NE(with([](SearchOptions& o) {
+              o.view_groups = {{0}, {0}};
+            }).find("view_groups[1]: model 0 is in two groups"),
             std::string::npos);
 }
 

@@ -80,6 +80,11 @@ struct Scene {
 };
 
 // A shape model taught from a rendered part, with what the peers of a benchmark need of it.
+struct TeachTilt {
+  double tilt_deg = 0;
+  double direction_deg = 0;
+};
+
 struct TrainedPattern {
   vision::ShapeModel model;  // origin: the taught face's centre
   cv::Mat image;             // the teach image, CV_8UC1
@@ -132,8 +137,12 @@ class SceneGenerator {
   PlanarScene planar_scene(std::size_t part_index, std::uint64_t seed);
 
   // The part alone, taught face up with its centre on the optical axis, rendered without
-  // noise; the model's region and mask come from its instance ids and depth.
-  TrainedPattern train_pattern(std::size_t part_index, const vision::ModelOptions& options = {});
+  // noise; the model's region and mask come from its instance ids and depth. With a tilt the
+  // face is turned by tilt_deg about the axis in its plane at direction_deg from the part's
+  // x axis (the part raised to clear the floor): one view of "multiple pattern registration"
+  // (paper Fig. 7) for parts lying askew, whose side walls and heights a plane cannot show.
+  TrainedPattern train_pattern(std::size_t part_index, const vision::ModelOptions& options = {},
+                               const TeachTilt& tilt = {});
 
  private:
   struct RayMap {

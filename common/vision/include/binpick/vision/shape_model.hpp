@@ -105,6 +105,13 @@ struct SearchOptions {
   // > 0: the model may be seen as a plane tilted up to this much from the view it was
   // trained in (a part lying askew): the two finest levels then fit an affine map.
   double max_tilt_deg = 0;
+  // Models that are views of one part (taught flat and tilted: multiple pattern registration,
+  // paper Fig. 7), as groups of indices into the models searched. On the coarse levels the
+  // views of a group differ by a fraction of a pixel: only its first model is searched there,
+  // and each of its candidates is tracked with every view from level 2 down (hierarchical
+  // views, Ulrich, Wiedemann & Steger 2012), the best view going on. A model in no group is
+  // searched on its own.
+  std::vector<std::vector<int>> view_groups;
   cv::Rect roi;             // the origin of a match lies inside; empty: the whole image
   double min_contrast = 0;  // 0: the model's
   int threads = 1;
