@@ -803,7 +803,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
       }
       run_json["scale_min"] = pile_scale_min;
       run_json["scale_max"] = pile_scale_max;
-      run_json["max_candidates_per_model"] = pile_max_candidates;
+      run_json["max_candidates"] = pile_max_candidates;
       run_json["coarse_score_slack"] = pile_coarse_score_slack;
       methods["gpm"][std::string(run) == "gpm_pile" ? "pile" : "views"] = run_json;
     }
