@@ -207,7 +207,7 @@ struct detail::MatcherBuffers {
   std::vector<cv::Mat> gx, gy;  // raw gradients per level, for the refinement
   detail::GradientScratch gradient_scratch;
   std::vector<double> angles, scales;
-  std::vector<Pose> peaks, candidates, tracked, refined;
+  std::vector<Pose> peaks, candidates, by_view, tracked, refined;
   cv::Mat explained;  // edges explained by the matches kept so far
   struct Worker {
     std::vector<float> acc, scores, best;  // best: over the poses done, per position
@@ -884,7 +884,7 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
                                  }),
                      b.candidates.end());
   b.tracked.clear();
-  std::vector<Pose> by_view;
+  b.by_view.clear();
   for (const Pose& p : b.candidates) {
     const auto* views = views_of[static_cast<std::size_t>(p.model)];
     if (!views || p.level > views_from(p) + 1) {
@@ -895,11 +895,11 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
       if (static_cast<int>(models[static_cast<std::size_t>(v)].levels.size()) <= p.level) continue;
       Pose q = p;
       q.model = v;
-      by_view.push_back(q);
+      b.by_view.push_back(q);
     }
   }
-  follow(by_view, false);
-  b.tracked.insert(b.tracked.end(), by_view.begin(), by_view.end());
+  follow(b.by_view, false);
+  b.tracked.insert(b.tracked.end(), b.by_view.begin(), b.by_view.end());
 
   // Several coarse candidates often converge on one part (at each angle of a symmetric one):
   // refine the best of those at one position only; matches this close are one part anyway.
