@@ -138,16 +138,16 @@ std::string describe(const Detection& d) {
   return text;
 }
 
+// What the matcher scores about a missed part's truth (appended to its line), to tell a
+// search that passed it by from a pose the model does not fit.
+using MissProbe = std::function<std::string(const scenes::PartTruth&, double expected_angle_deg)>;
+
 // Scores one method's detections on one scene (issue 4): matches in score order; a match on
 // a counting part not yet found is a hit, a second one on it a false positive, one on a part
 // that does not count neither, one on nothing a false positive. "On a part" means within
 // 3 px and 3° of its truth or, for a part that does not count, near its face centre or on
 // its pixels (a tilted or hidden part's pattern lies off its face centre by more than the
 // tolerance; the centre of a disc's face is its bore, which shows what lies below).
-// What the matcher scores about a missed part's truth (appended to its line), to tell a
-// search that passed it by from a pose the model does not fit.
-using MissProbe = std::function<std::string(const scenes::PartTruth&, double expected_angle_deg)>;
-
 Tally score_scene(const scenes::Scene& scene, const scenes::TrainedPattern& pattern,
                   std::vector<Detection> detections, std::vector<std::string>* failures,
                   const MissProbe& probe = {}) {
@@ -558,6 +558,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
   // also taught tilted, as it lies askew on a pile.
   std::vector<std::vector<scenes::TrainedPattern>> views(part_count);
   std::vector<std::vector<vision::ShapeModel>> view_models(part_count);
+  std::vector<std::vector<std::vector<int>>> view_groups(part_count);  // one group: all views
   for (std::size_t i = 0; i < part_count; ++i) {
     views[i].push_back(patterns[i]);
     // One contrast for all views of a part: the search's edges are those of the strictest.
@@ -568,6 +569,8 @@ int run_detector_bench(const DetectorBenchOptions& o) {
       views[i].push_back(generator.train_pattern(i, view_options, tilt));
     }
     for (const auto& v : views[i]) view_models[i].push_back(v.model);
+    view_groups[i] = {std::vector<int>(view_models[i].size())};
+    std::iota(view_groups[i][0].begin(), view_groups[i][0].end(), 0);
   }
   std::cerr << "  views: " << views[0].size() << " (" << part_names[0] << "), " << views[1].size()
             << " (" << part_names[1] << "), " << views[2].size() << " (" << part_names[2]
@@ -647,8 +650,7 @@ int run_detector_bench(const DetectorBenchOptions& o) {
     const auto gpm_scaled = run_gpm("gpm_scaled", scaled, nullptr);
     const auto gpm_pile = run_gpm("gpm_pile", pile, &pile_failures);
     vision::SearchOptions views_search = pile;
-    views_search.view_groups = {std::vector<int>(view_models[p].size())};
-    std::iota(views_search.view_groups[0].begin(), views_search.view_groups[0].end(), 0);
+    views_search.view_groups = view_groups[p];
     const auto gpm_views = run_gpm("gpm_views", views_search, &views_failures);
     std::fprintf(stderr,
                  "  gpm: %d/%d found, %d false, %.1f ms (scale +-10 %%: %d found, %.1f ms; pile "

@@ -801,23 +801,21 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
   prepare(image, models, options, b);
   const cv::Rect roi = options.roi.empty() ? cv::Rect(0, 0, image.cols, image.rows) : options.roi;
 
-  // The views of its group a model's candidates are tracked with (none: it is in no group or
-  // not its first model, whose coarse levels stand for the group's).
+  // views_of: the views a group's first model's candidates are tracked with (null for every
+  // other model); group_of: a model's group's first model, itself when in no group. The
+  // coarse levels search only the models that stand for themselves.
   std::vector<const std::vector<int>*> views_of(models.size(), nullptr);
-  std::vector<char> searched(models.size(), 1);
-  std::vector<int> group_of(models.size());  // its group's first model, or the model itself
+  std::vector<int> group_of(models.size());
   std::iota(group_of.begin(), group_of.end(), 0);
   for (const auto& group : options.view_groups) {
-    for (const int m : group) {
-      searched[static_cast<std::size_t>(m)] = 0;
-      group_of[static_cast<std::size_t>(m)] = group.front();
-    }
-    searched[static_cast<std::size_t>(group.front())] = 1;
+    for (const int m : group) group_of[static_cast<std::size_t>(m)] = group.front();
     if (group.size() > 1) views_of[static_cast<std::size_t>(group.front())] = &group;
   }
   b.candidates.clear();
   for (std::size_t m = 0; m < models.size(); ++m) {
-    if (searched[m]) coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
+    if (group_of[m] == static_cast<int>(m)) {
+      coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
+    }
   }
   std::sort(b.candidates.begin(), b.candidates.end(),
             [](const Pose& a, const Pose& c) { return a.score > c.score; });
