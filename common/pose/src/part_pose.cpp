@@ -400,9 +400,10 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   // A tilted hole shows its inner wall on one side; predicted from the 2D match the radial
   // search meets the rim there less often than from a pose, so the first pass takes less.
   circle.min_edge_coverage = std::min(circle.min_edge_coverage, kMatchPredictionCoverage);
-  std::vector<detail::Measured> measured;
-  for (const auto& f : part_.part.features) {
-    detail::Measured m;
+  std::vector<detail::Measured> measured(part_.part.features.size());
+  detail::for_each_feature(measured.size(), options_.threads, [&](std::size_t i) {
+    const auto& f = part_.part.features[i];
+    detail::Measured& m = measured[i];
     m.result.id = f.id;
     const auto in_model = std::find_if(registered.features.begin(), registered.features.end(),
                                        [&](const cell::FeatureInModel& r) { return r.id == f.id; });
@@ -444,8 +445,7 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
                                                  m.result.right_px, rr, "right");
       m.result.fit_residual_px = std::sqrt(0.5 * (rl * rl + rr * rr));
     }
-    measured.push_back(std::move(m));
-  }
+  });
   auto best = detail::solve(measured, part_features_, rig, view.flange_in_base,
                             registration_.reference_pose, options_.frame);
   if (best.status != vision::PoseStatus::ok) {
@@ -455,7 +455,8 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
     if (const auto seed =
             left_image_pose(measured, part_.part, rig.left,
                             match_pose(out.left_match, registered, taught_in_left, rig.left))) {
-      measured = detail::measure_predicted(view, rig, part_.part, *seed, options_.circle);
+      measured = detail::measure_predicted(view, rig, part_.part, *seed, options_.circle,
+                                           options_.threads);
       best = detail::solve(measured, part_features_, rig, view.flange_in_base,
                            registration_.reference_pose, options_.frame);
     } else if (!right_found) {
@@ -469,7 +470,8 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   // where it is and large holes get the perspective-corrected centre.
   const auto refine = [&](FaceFit fit, Eigen::Isometry3d from, int passes) {
     for (int pass = 0; pass < passes; ++pass) {
-      auto m = detail::measure_predicted(view, rig, part_.part, from, options_.circle);
+      auto m =
+          detail::measure_predicted(view, rig, part_.part, from, options_.circle, options_.threads);
       auto pose = detail::solve(m, part_features_, rig, view.flange_in_base,
                                 registration_.reference_pose, options_.frame);
       if (pose.status != vision::PoseStatus::ok) break;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
+#include <thread>
 
 #include "binpick/vision/triangulation.hpp"
 
@@ -58,20 +60,39 @@ std::optional<std::string> fit(const cv::Mat& image, const geometry::CameraModel
 
 }  // namespace
 
+void for_each_feature(std::size_t n, int threads, const std::function<void(std::size_t)>& measure) {
+  const auto workers = std::min<std::size_t>(std::max(1, threads), n);
+  // A worker's exception reaches the caller as it would without threads (the first one).
+  std::vector<std::exception_ptr> failed(workers);
+  const auto run = [&](std::size_t t) {
+    try {
+      for (std::size_t i = t; i < n; i += workers) measure(i);
+    } catch (...) {
+      failed[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < workers; ++t) pool.emplace_back(run, t);
+  run(0);
+  for (auto& thread : pool) thread.join();
+  for (const auto& e : failed) {
+    if (e) std::rethrow_exception(e);
+  }
+}
+
 std::vector<Measured> measure_predicted(const StereoView& view, const geometry::StereoRig& rig,
                                         const sim::Part& part,
                                         const Eigen::Isometry3d& part_in_left,
-                                        const vision::CircleFeatureOptions& options) {
+                                        const vision::CircleFeatureOptions& options, int threads) {
   const Eigen::Isometry3d left_in_right = rig.right_in_left.inverse();
-  std::vector<Measured> out;
-  out.reserve(part.features.size());
-  for (const auto& f : part.features) {
-    Measured m;
+  std::vector<Measured> out(part.features.size());
+  for_each_feature(part.features.size(), threads, [&](std::size_t i) {
+    const auto& f = part.features[i];
+    Measured& m = out[i];
     m.result.id = f.id;
     if (f.kind != sim::FeatureKind::circle) {
       m.result.problem = "pattern features are not measured (circle features only)";
-      out.push_back(std::move(m));
-      continue;
+      return;
     }
     const Eigen::Vector3d c = part_in_left * f.position;
     const Eigen::Vector3d n = part_in_left.linear() * f.normal;
@@ -88,8 +109,7 @@ std::vector<Measured> measure_predicted(const StereoView& view, const geometry::
     m.result.fit_residual_px = std::sqrt(0.5 * (left_fit * left_fit + right_fit * right_fit));
     if (left) m.result.problem = "left: " + *left;
     if (right) m.result.problem += (left ? "; right: " : "right: ") + *right;
-    out.push_back(std::move(m));
-  }
+  });
   return out;
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,12 +24,18 @@ std::optional<std::string> image_problem(const cv::Mat& image, const geometry::C
 
 std::vector<vision::PartFeature> part_features(const sim::Part& part);
 
+// Runs measure(i) for every i in [0, n), spread over up to `threads` threads; each i is
+// measured whole by one thread, so the results do not depend on the number of threads.
+void for_each_feature(std::size_t n, int threads, const std::function<void(std::size_t)>& measure);
+
 // Every circle feature of `part` facing the left camera, its ellipse predicted from
-// `part_in_left` (so centres are corrected for perspective), fitted in both images.
+// `part_in_left` (so centres are corrected for perspective), fitted in both images; the
+// features on up to `threads` threads.
 std::vector<Measured> measure_predicted(const StereoView& view, const geometry::StereoRig& rig,
                                         const sim::Part& part,
                                         const Eigen::Isometry3d& part_in_left,
-                                        const vision::CircleFeatureOptions& options);
+                                        const vision::CircleFeatureOptions& options,
+                                        int threads = 1);
 
 // The object frame of the features found in both images; marks `features` used or dropped
 // and fills their triangulated positions and residuals.

@@ -50,6 +50,19 @@ std::vector<bool> inliers_of(const Ellipse& e, const std::vector<Eigen::Vector2d
   return in;
 }
 
+// The inliers of `e` among `points`, counted only while they can still exceed `to_beat`:
+// a draw that cannot is given up early (what it returns then is at most `to_beat`).
+int count_inliers(const Ellipse& e, const std::vector<Eigen::Vector2d>& points, double threshold,
+                  int to_beat) {
+  const Eigen::Matrix3d c = conic_from_ellipse(e);
+  const int n = static_cast<int>(points.size());
+  int count = 0;
+  for (int i = 0; i < n && count + (n - i) > to_beat; ++i) {
+    count += std::abs(sampson_distance(c, points[static_cast<std::size_t>(i)])) <= threshold;
+  }
+  return count;
+}
+
 using EllipseParameters = Eigen::Matrix<double, 5, 1>;  // cx, cy, a, b, angle
 
 Ellipse from_parameters(const EllipseParameters& p) { return {{p(0), p(1)}, p(2), p(3), p(4)}; }
@@ -96,13 +109,19 @@ Ellipse refine_geometric(const Ellipse& start, const std::vector<Eigen::Vector2d
   return from_parameters(p);
 }
 
-float bilinear(const cv::Mat& image, double x, double y) {
+// The gradient along the unit direction u at (x, y) inside the images, bilinear: the weights
+// and addresses are worked out once for both parts.
+float gradient_along(const cv::Mat& gx, const cv::Mat& gy, const Eigen::Vector2d& u, double x,
+                     double y) {
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
   const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const float* r0 = image.ptr<float>(y0);
-  const float* r1 = image.ptr<float>(y0 + 1);
-  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
-         fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+  const auto mix = [&](const cv::Mat& image) {
+    const float* r0 = image.ptr<float>(y0);
+    const float* r1 = image.ptr<float>(y0 + 1);
+    return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+           fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+  };
+  return static_cast<float>(u.x()) * mix(gx) + static_cast<float>(u.y()) * mix(gy);
 }
 
 // Distance along the unit direction u from the centre to the ellipse (same centre assumed
@@ -284,8 +303,7 @@ CircleFeature find_circle_feature(const cv::Mat& grey, const geometry::CameraMod
         inside = false;
         break;
       }
-      profile.push_back(static_cast<float>(u.x()) * bilinear(gx, x, y) +
-                        static_cast<float>(u.y()) * bilinear(gy, x, y));
+      profile.push_back(gradient_along(gx, gy, u, x, y));
     }
     if (!inside || profile.size() < 3) continue;
     Ray ray{u, strongest(profile, start, +1), strongest(profile, start, -1)};
@@ -322,8 +340,7 @@ CircleFeature find_circle_feature(const cv::Mat& grey, const geometry::CameraMod
     for (auto& s : sample) s = cv_points[static_cast<std::size_t>(rng.uniform(0, n))];
     const Ellipse e = direct_fit(sample);
     if (!plausible(e)) continue;
-    int count = 0;
-    inliers_of(e, out.edge_points, options.inlier_distance_px, &count);
+    const int count = count_inliers(e, out.edge_points, options.inlier_distance_px, best_count);
     if (count > best_count) {
       best = e;
       best_count = count;

@@ -538,8 +538,9 @@ double fine_score(const ModelLevel& ml, const cv::Mat& gx, const cv::Mat& gy, fl
     cv::Vec2d n = normal_map * cv::Vec2d(ml.directions[i].x, ml.directions[i].y);
     n /= cv::norm(n);
     const float x = static_cast<float>(x0 + q[0]), y = static_cast<float>(y0 + q[1]);
-    const double g_x = detail::sample_bilinear(gx, x, y), g_y = detail::sample_bilinear(gy, x, y);
-    const double magnitude = std::hypot(g_x, g_y);
+    const cv::Vec2f g = detail::sample_gradient(gx, gy, x, y);
+    const double g_x = g[0], g_y = g[1];
+    const double magnitude = std::sqrt(g_x * g_x + g_y * g_y);
     if (magnitude < min_contrast || magnitude == 0) continue;
     sum += agreement(static_cast<float>((n[0] * g_x + n[1] * g_y) / magnitude), 1.f, ignore);
   }
@@ -580,7 +581,8 @@ bool refine_on_level(const ModelLevel& ml, const cv::Mat& gx, const cv::Mat& gy,
       int best = -1;
       for (int t = -reach; t <= reach; ++t) {
         const float x = static_cast<float>(q[0]) + t * nx, y = static_cast<float>(q[1]) + t * ny;
-        float v = nx * detail::sample_bilinear(gx, x, y) + ny * detail::sample_bilinear(gy, x, y);
+        const cv::Vec2f g = detail::sample_gradient(gx, gy, x, y);
+        float v = nx * g[0] + ny * g[1];
         if (ignore) v = std::abs(v);
         values[t + reach] = v;
         if (best < 0 || v > values[best]) best = t + reach;
@@ -591,9 +593,12 @@ bool refine_on_level(const ModelLevel& ml, const cv::Mat& gx, const cv::Mat& gy,
       // The edge found must run the model's way: a strong edge across the normal projects a
       // large gradient too, and belongs to something else.
       const auto ex = static_cast<float>(q[0] + t * n[0]), ey = static_cast<float>(q[1] + t * n[1]);
-      const double egx = detail::sample_bilinear(gx, ex, ey),
-                   egy = detail::sample_bilinear(gy, ex, ey);
-      if (std::abs(n[0] * egx + n[1] * egy) < min_edge_agreement * std::hypot(egx, egy)) continue;
+      const cv::Vec2f eg = detail::sample_gradient(gx, gy, ex, ey);
+      const double egx = eg[0], egy = eg[1], along = n[0] * egx + n[1] * egy;
+      // |along| < agreement * |eg|, squared.
+      if (along * along < min_edge_agreement * min_edge_agreement * (egx * egx + egy * egy)) {
+        continue;
+      }
       if (iteration > 0 && std::abs(t) > 3 * sigma) continue;
       cv::Vec6d j;
       if (fit == Fit::affine) {

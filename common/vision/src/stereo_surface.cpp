@@ -2,13 +2,23 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
-#include <unordered_map>
+#include <vector>
 
 namespace binpick::vision {
+
+namespace {
+// A valid pixel's point in the rectified frame and the grid cell it falls in.
+struct Sample {
+  double x, y;
+  float z;
+  int cell;
+};
+}  // namespace
 
 struct SurfaceMeasurer::Maps {
   SurfaceOptions options;
@@ -28,10 +38,6 @@ void require(bool ok, const std::string& what) {
 
 cv::Matx33d intrinsics(const geometry::CameraModel& c) {
   return {c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1};
-}
-
-std::int64_t cell_key(std::int64_t i, std::int32_t j) {
-  return (i << 32) ^ static_cast<std::uint32_t>(j);
 }
 
 cv::Mat distortion(const geometry::CameraModel& c) {
@@ -90,6 +96,8 @@ SurfaceMeasurer::SurfaceMeasurer(const geometry::StereoRig& rig, const SurfaceOp
   m.min_disparity = static_cast<int>(std::floor(far));
   m.disparities = std::max(16, (static_cast<int>(std::ceil(near - far)) + 15) / 16 * 16);
   const int area = o.block_size * o.block_size;
+  // Five paths: three (MODE_SGBM_3WAY) take half the time (7 against 15 ms on a fine pair
+  // here), but their noisier surface cost the hub cell picks (94 of 100 -> 91 and 92).
   m.matcher =
       cv::StereoSGBM::create(m.min_disparity, m.disparities, o.block_size, 8 * area, 32 * area, 1,
                              0, o.uniqueness_percent, 100, 2, cv::StereoSGBM::MODE_SGBM);
@@ -137,14 +145,28 @@ std::vector<Eigen::Vector3f> SurfaceMeasurer::measure(const cv::Mat& left,
     cv::boxFilter(texture, texture, -1, cv::Size(m.options.block_size, m.options.block_size));
   }
 
-  // Per cell of the grid (rectified frame x, y): the depths of its pixels.
-  struct Cell {
-    std::vector<float> z;
-    double x = 0, y = 0;
-  };
-  std::unordered_map<std::int64_t, Cell> cells;
+  // Each valid pixel's point (rectified frame) and the grid cell it falls in. The grid spans
+  // what the depth range lets the reduced image see, so a cell is an index, not a key.
   const double fb = m.focal * m.baseline;
   const double cell = m.options.cell_size;
+  // Cells from the image's edge to its centre at the depth range's ends, a cell to spare.
+  const auto cell_range = [&](double centre, int size, int& lowest) {
+    double low = 0, high = 0;
+    for (const double z : {m.options.min_depth, m.options.max_depth}) {
+      for (const double edge : {0.0, static_cast<double>(size)}) {
+        const double c = (edge - centre) * z / (m.focal * cell);
+        low = std::min(low, c);
+        high = std::max(high, c);
+      }
+    }
+    lowest = static_cast<int>(std::floor(low)) - 1;
+    return static_cast<int>(std::ceil(high)) - lowest + 2;
+  };
+  int i0 = 0, j0 = 0;
+  const int columns = cell_range(m.cx, disparity.cols, i0);
+  const int rows = cell_range(m.cy, disparity.rows, j0);
+  const auto cells = static_cast<std::size_t>(columns) * static_cast<std::size_t>(rows);
+  std::vector<Sample> samples;
   for (int v = 0; v < disparity.rows; ++v) {
     const auto* row = disparity.ptr<std::int16_t>(v);
     const auto* tex = min_texture > 0 ? texture.ptr<float>(v) : nullptr;
@@ -159,67 +181,82 @@ std::vector<Eigen::Vector3f> SurfaceMeasurer::measure(const cv::Mat& left,
       const double z = fb / d;
       if (z < m.options.min_depth || z > m.options.max_depth) continue;
       const double x = (u - m.cx) * z / m.focal, y = (v - m.cy) * z / m.focal;
-      auto& c = cells[cell_key(static_cast<std::int64_t>(std::floor(x / cell)),
-                               static_cast<std::int32_t>(std::floor(y / cell)))];
-      c.z.push_back(static_cast<float>(z));
-      c.x += x;
-      c.y += y;
+      const int i = static_cast<int>(std::floor(x / cell)) - i0;
+      const int j = static_cast<int>(std::floor(y / cell)) - j0;
+      samples.push_back({x, y, static_cast<float>(z), j * columns + i});
     }
   }
-  // Each cell's median depth, where its pixels agree.
-  std::unordered_map<std::int64_t, float> cell_depth;
-  for (auto& [key, c] : cells) {
-    const auto n = c.z.size();
+  // The samples in cell order (a counting sort): each cell's depths lie together.
+  std::vector<std::size_t> first(cells + 1, 0);
+  for (const auto& p : samples) ++first[static_cast<std::size_t>(p.cell) + 1];
+  for (std::size_t c = 0; c < cells; ++c) first[c + 1] += first[c];
+  std::vector<float> z_sorted(samples.size());
+  std::vector<double> sum_x(cells, 0), sum_y(cells, 0);
+  {
+    std::vector<std::size_t> next(first.begin(), first.end() - 1);
+    for (const auto& p : samples) {
+      const auto c = static_cast<std::size_t>(p.cell);
+      z_sorted[next[c]++] = p.z;
+      sum_x[c] += p.x;
+      sum_y[c] += p.y;
+    }
+  }
+  // Each cell's median depth, where its pixels agree (NaN: no depth).
+  std::vector<float> cell_depth(cells, std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t c = 0; c < cells; ++c) {
+    const std::size_t n = first[c + 1] - first[c];
     if (n < static_cast<std::size_t>(m.options.min_cell_pixels)) continue;
-    std::sort(c.z.begin(), c.z.end());
-    if (c.z[3 * n / 4] - c.z[n / 4] > m.options.max_cell_spread) continue;
-    cell_depth[key] = c.z[n / 2];
+    float* z = z_sorted.data() + first[c];
+    std::sort(z, z + n);
+    if (z[3 * n / 4] - z[n / 4] > m.options.max_cell_spread) continue;
+    cell_depth[c] = z[n / 2];
   }
   // Patches: cells joined to a neighbour of like depth. A patch smaller than min_patch_cells
   // is a mismatch (a surface the gripper could meet spans centimetres).
-  std::unordered_map<std::int64_t, int> patch_of;
+  std::vector<int> patch_of(cells, -1);
   std::vector<int> patch_size;
-  for (const auto& [seed, seed_z] : cell_depth) {
-    if (patch_of.contains(seed)) continue;
+  std::vector<int> stack;
+  for (std::size_t seed = 0; seed < cells; ++seed) {
+    if (std::isnan(cell_depth[seed]) || patch_of[seed] >= 0) continue;
     const int patch = static_cast<int>(patch_size.size());
     patch_size.push_back(0);
-    std::vector<std::int64_t> stack{seed};
+    stack.assign(1, static_cast<int>(seed));
     patch_of[seed] = patch;
     while (!stack.empty()) {
-      const std::int64_t key = stack.back();
+      const int c = stack.back();
       stack.pop_back();
       ++patch_size[static_cast<std::size_t>(patch)];
-      const float z = cell_depth.at(key);
-      const std::int64_t i = key >> 32;
-      const auto j = static_cast<std::int32_t>(key & 0xffffffff);
-      for (int di = -1; di <= 1; ++di) {
-        for (int dj = -1; dj <= 1; ++dj) {
-          const auto next = cell_key(i + di, j + dj);
-          const auto it = cell_depth.find(next);
-          if (it == cell_depth.end() || patch_of.contains(next) ||
-              std::abs(it->second - z) >= m.options.neighbour_depth) {
+      const float z = cell_depth[static_cast<std::size_t>(c)];
+      const int i = c % columns, j = c / columns;
+      for (int dj = -1; dj <= 1; ++dj) {
+        for (int di = -1; di <= 1; ++di) {
+          if (i + di < 0 || i + di >= columns || j + dj < 0 || j + dj >= rows) continue;
+          const auto next = static_cast<std::size_t>(j + dj) * static_cast<std::size_t>(columns) +
+                            static_cast<std::size_t>(i + di);
+          // NaN compares false: a cell without depth is never joined.
+          if (patch_of[next] >= 0 ||
+              !(std::abs(cell_depth[next] - z) < m.options.neighbour_depth)) {
             continue;
           }
           patch_of[next] = patch;
-          stack.push_back(next);
+          stack.push_back(static_cast<int>(next));
         }
       }
     }
   }
-  const auto supported = [&](std::int64_t key, float) {
-    return patch_size[static_cast<std::size_t>(patch_of.at(key))] >= m.options.min_patch_cells;
-  };
   std::vector<Eigen::Vector3f> out;
-  out.reserve(cell_depth.size());
-  for (const auto& [key, z] : cell_depth) {
-    if (!supported(key, z)) continue;
-    const Cell& c = cells.at(key);
-    const auto n = static_cast<double>(c.z.size());
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (patch_of[c] < 0 ||
+        patch_size[static_cast<std::size_t>(patch_of[c])] < m.options.min_patch_cells) {
+      continue;
+    }
+    const double z = cell_depth[c];
+    const auto n = static_cast<double>(first[c + 1] - first[c]);
     double mean_z = 0;
-    for (const float zi : c.z) mean_z += zi;
+    for (std::size_t k = first[c]; k < first[c + 1]; ++k) mean_z += z_sorted[k];
     mean_z /= n;
     // The cell's mean ray at its median depth.
-    const Eigen::Vector3d rectified(c.x / n * z / mean_z, c.y / n * z / mean_z, z);
+    const Eigen::Vector3d rectified(sum_x[c] / n * z / mean_z, sum_y[c] / n * z / mean_z, z);
     out.push_back((m.rectified_to_left * rectified).cast<float>());
   }
   return out;

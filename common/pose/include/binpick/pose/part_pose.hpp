@@ -129,7 +129,8 @@ struct FineSearchOptions {
   // from the left match's depth), so a lower score is safe.
   double right_min_score = 0.35;
   int refinement_passes = 2;  // ellipse fits predicted from the pose after the first one
-  int threads = 2;            // of the matcher (vision::SearchOptions::threads)
+  // Of the matcher (vision::SearchOptions::threads) and of the features' ellipse fits.
+  int threads = 2;
   vision::CircleFeatureOptions circle;
   vision::ObjectFrameOptions frame;
   // The cell's bin: a part standing on its edge stands on its floor, inside its walls

@@ -42,8 +42,8 @@ class SurfaceMeasurer {
   SurfaceMeasurer(SurfaceMeasurer&&) noexcept;
   SurfaceMeasurer& operator=(SurfaceMeasurer&&) noexcept;
 
-  // Points in the left camera's frame (m), one per grid cell seen in both images, nearest
-  // first along no particular order. `left` and `right` are CV_8UC1 of the rig's sizes;
+  // Points in the left camera's frame (m), one per grid cell seen in both images, in the
+  // grid's row order. `left` and `right` are CV_8UC1 of the rig's sizes;
   // std::invalid_argument otherwise.
   std::vector<Eigen::Vector3f> measure(const cv::Mat& left, const cv::Mat& right) const;
 
