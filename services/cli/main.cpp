@@ -121,6 +121,8 @@ options of sim render:
   --out DIR         where the images and truth.json go (required)
   --size WxH        render at another size, intrinsics scaled (default: the cell camera's)
   --repeat R        render the pair R times, report the median time (default 1)
+  --supersampling K K x K samples a pixel: 1 (none), 2, 4, 6 or 8 (default: the cell's
+                    sim.supersampling, 4 in the shipped cell); the time grows with K^2
   --cell FILE       cell configuration (default config/cell.yaml of this installation)
   --json FILE       also write the timings as JSON
 
@@ -397,6 +399,12 @@ int sim_render(ArgReader args) {
       o.cell_path = args.value();
     } else if (args.is("--repeat")) {
       o.repeat = static_cast<int>(args.integer(1, 1000));
+    } else if (args.is("--supersampling")) {
+      o.supersampling = static_cast<int>(args.integer(1, 8));
+      if (o.supersampling != 1 && o.supersampling % 2 != 0) {
+        args.fail("--supersampling: expected 1, 2, 4, 6 or 8, got " +
+                  std::to_string(o.supersampling));
+      }
     } else if (args.is("--size")) {
       const auto& v = args.value();
       const auto x = v.find('x');

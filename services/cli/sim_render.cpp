@@ -168,9 +168,11 @@ int run_sim_render(const SimRenderOptions& o) {
   }
   auto options = scene.options(model.part.look,
                                (left_pose.translation() - cell.bin.pose.translation()).norm());
+  if (o.supersampling > 0) options.supersampling = o.supersampling;
 
   std::cerr << "sim render: rendering " << left.width << "x" << left.height << " stereo pair"
-            << (o.repeat > 1 ? " x " + std::to_string(o.repeat) : "") << "...\n";
+            << (o.repeat > 1 ? " x " + std::to_string(o.repeat) : "") << ", "
+            << options.supersampling << "x" << options.supersampling << " samples a pixel...\n";
   render::Renderer renderer;
   render::RenderedView left_view, right_view;
   std::vector<double> pair_ms;
@@ -200,7 +202,8 @@ int run_sim_render(const SimRenderOptions& o) {
   const json timing = {{"settle_ms", pile.settle_wall_ms},
                        {"settle_simulated_s", pile.settle_time},
                        {"render_pair_ms_median", median(pair_ms)},
-                       {"renders", o.repeat}};
+                       {"renders", o.repeat},
+                       {"supersampling", options.supersampling}};
   const json truth = {
       {"units", "metres, radians; poses child-in-parent, quaternion x y z w; base frame"},
       {"cell_id", cell.cell_id},
@@ -228,8 +231,9 @@ int run_sim_render(const SimRenderOptions& o) {
             << "pile: " << pile.parts.size() << " parts, settled in " << pile.settle_wall_ms
             << " ms (" << pile.settle_time << " s simulated)"
             << (pile.at_rest ? "" : ", NOT at rest") << "\nrender: " << left.width << "x"
-            << left.height << " stereo pair in " << median(pair_ms) << " ms (median of " << o.repeat
-            << ")\n";
+            << left.height << " stereo pair at " << options.supersampling << "x"
+            << options.supersampling << " samples a pixel in " << median(pair_ms)
+            << " ms (median of " << o.repeat << ")\n";
   if (!o.json_path.empty()) {
     std::ofstream json_out(o.json_path);
     json_out << json{{"part", model.part.name},

@@ -16,6 +16,7 @@ struct SimRenderOptions {
   std::string cell_path;      // default: config/cell.yaml of this installation
   int width = 0, height = 0;  // 0: the cell camera's size; else intrinsics scaled
   int repeat = 1;             // render the pair this many times; timings are medians
+  int supersampling = 0;      // k x k samples a pixel; 0: the cell's (sim.supersampling)
 };
 
 int run_sim_render(const SimRenderOptions& options);

@@ -8,6 +8,7 @@
 #include <map>
 #include <stdexcept>
 #include <unordered_map>
+#include <unordered_set>
 
 namespace binpick::sim {
 namespace {
@@ -113,6 +114,69 @@ void bridge_hole(const std::vector<Eigen::Vector2d>& points, std::vector<int>& p
   for (std::size_t k = 0; k <= hole.size(); ++k) merged.push_back(hole[(m_pos + k) % hole.size()]);
   merged.insert(merged.end(), split, polygon.end());
   polygon = std::move(merged);
+}
+
+// Whether `d` lies inside the circle through the counter-clockwise triangle (a, b, c), by
+// more than rounding: points on one circle (a ring's vertices) never flip back and forth.
+bool in_circumcircle(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                     const Eigen::Vector2d& d) {
+  const Eigen::Vector2d ad = a - d, bd = b - d, cd = c - d;
+  const double det = ad.squaredNorm() * cross2(bd, cd) - bd.squaredNorm() * cross2(ad, cd) +
+                     cd.squaredNorm() * cross2(ad, bd);
+  const double scale = std::max({ad.squaredNorm(), bd.squaredNorm(), cd.squaredNorm()});
+  return det > 1e-9 * scale * scale;
+}
+
+// Lawson's edge flips: turns a triangulation into the constrained Delaunay one, whose
+// triangles are as little slivered as the fixed (`constrained`) edges allow. Ear clipping
+// alone fans long slivers across a ring, which cost a rasteriser per pixel they touch.
+void make_delaunay(const std::vector<Eigen::Vector2d>& points,
+                   std::vector<std::array<int, 3>>& triangles,
+                   const std::unordered_set<std::uint64_t>& constrained) {
+  std::unordered_map<std::uint64_t, std::size_t> owner;  // directed edge -> its triangle
+  owner.reserve(3 * triangles.size());
+  std::vector<std::pair<int, int>> pending;
+  for (std::size_t t = 0; t < triangles.size(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const int u = triangles[t][k], v = triangles[t][(k + 1) % 3];
+      owner[edge_key(u, v)] = t;
+      pending.emplace_back(u, v);
+    }
+  }
+  const auto is_constrained = [&](int u, int v) {
+    return constrained.count(edge_key(std::min(u, v), std::max(u, v))) > 0;
+  };
+  const auto opposite = [&](std::size_t t, int u, int v) {
+    const auto& tri = triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      if (tri[k] != u && tri[k] != v) return tri[k];
+    }
+    return -1;
+  };
+  while (!pending.empty()) {
+    const auto [a, b] = pending.back();
+    pending.pop_back();
+    const auto ab = owner.find(edge_key(a, b)), ba = owner.find(edge_key(b, a));
+    if (ab == owner.end() || ba == owner.end() || is_constrained(a, b)) continue;
+    const std::size_t t1 = ab->second, t2 = ba->second;
+    const int c = opposite(t1, a, b), d = opposite(t2, b, a);
+    const Eigen::Vector2d &pa = points[a], &pb = points[b], &pc = points[c], &pd = points[d];
+    if (!in_circumcircle(pa, pb, pc, pd) || cross2(pd - pa, pc - pa) <= 0 ||
+        cross2(pb - pd, pc - pd) <= 0) {
+      continue;
+    }
+    triangles[t1] = {a, d, c};
+    triangles[t2] = {d, b, c};
+    owner.erase(ab);
+    owner.erase(edge_key(b, a));
+    owner[edge_key(a, d)] = t1;
+    owner[edge_key(d, c)] = t1;
+    owner[edge_key(c, a)] = t1;
+    owner[edge_key(d, b)] = t2;
+    owner[edge_key(b, c)] = t2;
+    owner[edge_key(c, d)] = t2;
+    pending.insert(pending.end(), {{a, d}, {d, b}, {b, c}, {c, a}});
+  }
 }
 
 }  // namespace
@@ -261,6 +325,16 @@ std::vector<std::array<int, 3>> triangulate_polygon(const std::vector<Eigen::Vec
   }
   const int a = polygon[prev[i]], b = polygon[i], c = polygon[next[i]];
   if (cross2(points[b] - points[a], points[c] - points[b]) > eps) triangles.push_back({a, b, c});
+  std::unordered_set<std::uint64_t> loop_edges;
+  const auto add_loop_edges = [&](const std::vector<int>& loop) {
+    for (std::size_t k = 0; k < loop.size(); ++k) {
+      const int u = loop[k], v = loop[(k + 1) % loop.size()];
+      loop_edges.insert(edge_key(std::min(u, v), std::max(u, v)));
+    }
+  };
+  add_loop_edges(outline);
+  for (const auto& hole : holes) add_loop_edges(hole);
+  make_delaunay(points, triangles, loop_edges);
   return triangles;
 }
 

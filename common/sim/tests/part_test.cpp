@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <numbers>
 #include <sstream>
 
@@ -487,6 +488,56 @@ TEST(Mesh, TriangulatesAnOutlineWithHoles) {
   }
   EXPECT_NEAR(area, 100 - 8, 1e-12);
   EXPECT_EQ(triangles.size(), 12u + 2 * 2 - 2);  // n + 2h - 2 for n vertices, h holes
+}
+
+// Constrained Delaunay: no vertex lies inside the circle through a triangle it can see
+// across an edge that is not an outline or hole edge. Ear clipping alone fans slivers
+// across a ring, which the hub's flange face showed (340 of its 700 cap triangles were
+// longer than 30 mm).
+TEST(Mesh, TriangulatesARingWithHolesWithoutSlivers) {
+  std::vector<Eigen::Vector2d> p;
+  std::vector<int> outline, inner;
+  std::vector<std::vector<int>> holes;
+  const auto circle = [&](const Eigen::Vector2d& c, double r, int n) {
+    std::vector<int> loop;
+    for (int i = 0; i < n; ++i) {
+      loop.push_back(static_cast<int>(p.size()));
+      p.push_back(c + r * Eigen::Vector2d(std::cos(2 * pi * i / n), std::sin(2 * pi * i / n)));
+    }
+    return loop;
+  };
+  outline = circle({0, 0}, 65, 80);
+  holes.push_back(circle({0, 0}, 35, 44));
+  for (int j = 0; j < 5; ++j) {
+    holes.push_back(
+        circle(50 * Eigen::Vector2d(std::cos(2 * pi * j / 5), std::sin(2 * pi * j / 5)), 6.5, 24));
+  }
+  const auto triangles = triangulate_polygon(p, outline, holes);
+  EXPECT_EQ(triangles.size(), p.size() + 2 * holes.size() - 2);
+  std::map<std::pair<int, int>, int> opposite;  // directed edge -> the vertex across it
+  for (const auto& t : triangles) {
+    for (int k = 0; k < 3; ++k) opposite[{t[k], t[(k + 1) % 3]}] = t[(k + 2) % 3];
+  }
+  int violations = 0;
+  double longest = 0;
+  for (const auto& t : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      longest = std::max(longest, (p[t[k]] - p[t[(k + 1) % 3]]).norm());
+      const auto across = opposite.find({t[(k + 1) % 3], t[k]});
+      if (across == opposite.end()) continue;  // an outline or hole edge
+      const Eigen::Vector2d a = p[t[0]] - p[across->second], b = p[t[1]] - p[across->second],
+                            c = p[t[2]] - p[across->second];
+      const double det = a.squaredNorm() * (b.x() * c.y() - b.y() * c.x()) -
+                         b.squaredNorm() * (a.x() * c.y() - a.y() * c.x()) +
+                         c.squaredNorm() * (a.x() * b.y() - a.y() * b.x());
+      if (det > 1e-6 * std::pow(std::max({a.squaredNorm(), b.squaredNorm(), c.squaredNorm()}), 2)) {
+        ++violations;
+      }
+    }
+  }
+  EXPECT_EQ(violations, 0);
+  // Across the ring (30 mm) and round a hole, never across the face (130 mm).
+  EXPECT_LT(longest, 40);
 }
 
 // Each kind of bad part file, with the key its error must name and what it must say.

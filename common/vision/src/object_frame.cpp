@@ -318,14 +318,10 @@ ObjectPose estimate_object_pose(const std::vector<PartFeature>& part_features,
 
   std::vector<bool> used(candidates.size(), false);
   for (std::size_t i : subset->members) used[i] = true;
-  std::vector<Eigen::Vector3d> used_model, used_measured;
-  std::vector<const FeatureObservation*> used_seen;
+  std::vector<std::size_t> members;
   for (std::size_t i = 0; i < candidates.size(); ++i) {
     if (used[i]) {
-      out.features_used.push_back(id_of(candidates[i]));
-      used_model.push_back(candidates[i].model);
-      used_measured.push_back(candidates[i].measured);
-      used_seen.push_back(&observations[candidates[i].observation]);
+      members.push_back(i);
       continue;
     }
     // Name the used feature it disagrees with most: that is the distance an operator checks.
@@ -342,26 +338,60 @@ ObjectPose estimate_object_pose(const std::vector<PartFeature>& part_features,
                                    " from the part model (tolerance " +
                                    mm(options.distance_tolerance) + ")"});
   }
-  out.max_distance_error = subset->max_error;
 
-  switch (options.method) {
-    case FrameMethod::paper_three_features:
-      out.in_camera = paper_pose(used_model, used_measured);
-      break;
-    case FrameMethod::least_squares:
-      out.in_camera = fit_model_pose(used_model, used_measured);
-      break;
-    case FrameMethod::stereo_refined:
-      out.in_camera = refine_on_reprojection(rig, fit_model_pose(used_model, used_measured),
-                                             used_model, used_seen, options.max_iterations);
-      break;
+  // Distances that agree within millimetres can still hold a feature measured a pixel off
+  // (a rim partly hidden by its hole's wall, fitted off-centre): at the pose it misses its
+  // images by more than a right one does, and pulls the pose with it. The worst such is
+  // left out, and the pose fitted again, while more than three remain.
+  std::vector<Eigen::Vector3d> used_model, used_measured;
+  std::vector<const FeatureObservation*> used_seen;
+  Eigen::VectorXd r;
+  for (;;) {
+    used_model.clear();
+    used_measured.clear();
+    used_seen.clear();
+    for (std::size_t i : members) {
+      used_model.push_back(candidates[i].model);
+      used_measured.push_back(candidates[i].measured);
+      used_seen.push_back(&observations[candidates[i].observation]);
+    }
+    switch (options.method) {
+      case FrameMethod::paper_three_features:
+        out.in_camera = paper_pose(used_model, used_measured);
+        break;
+      case FrameMethod::least_squares:
+        out.in_camera = fit_model_pose(used_model, used_measured);
+        break;
+      case FrameMethod::stereo_refined:
+        out.in_camera = refine_on_reprojection(rig, fit_model_pose(used_model, used_measured),
+                                               used_model, used_seen, options.max_iterations);
+        break;
+    }
+    r = stereo_residuals(rig, out.in_camera, used_model, used_seen, nullptr);
+    out.reprojection_residual_px.clear();
+    for (std::size_t i = 0; i < members.size(); ++i) {
+      out.reprojection_residual_px.push_back(
+          std::sqrt(r.segment<4>(static_cast<Eigen::Index>(4 * i)).squaredNorm() / 2));
+    }
+    const auto worst = static_cast<std::size_t>(
+        std::max_element(out.reprojection_residual_px.begin(), out.reprojection_residual_px.end()) -
+        out.reprojection_residual_px.begin());
+    const double miss_px = out.reprojection_residual_px[worst];
+    if (members.size() <= 3 || miss_px <= options.max_feature_reprojection_px) break;
+    char text[128];
+    std::snprintf(text, sizeof text, "misses its images at the pose by %.2f px (tolerance %.2f px)",
+                  miss_px, options.max_feature_reprojection_px);
+    out.dropped.push_back({id_of(candidates[members[worst]]), text});
+    members.erase(members.begin() + static_cast<std::ptrdiff_t>(worst));
   }
-
-  const Eigen::VectorXd r = stereo_residuals(rig, out.in_camera, used_model, used_seen, nullptr);
-  for (std::size_t i = 0; i < used_model.size(); ++i) {
-    out.reprojection_residual_px.push_back(
-        std::sqrt(r.segment<4>(static_cast<Eigen::Index>(4 * i)).squaredNorm() / 2));
-    out.fit_residual.push_back((out.in_camera * used_model[i] - used_measured[i]).norm());
+  out.max_distance_error = 0;
+  for (std::size_t a = 0; a < members.size(); ++a) {
+    out.features_used.push_back(id_of(candidates[members[a]]));
+    out.fit_residual.push_back((out.in_camera * used_model[a] - used_measured[a]).norm());
+    for (std::size_t b = a + 1; b < members.size(); ++b) {
+      out.max_distance_error = std::max(
+          out.max_distance_error, distance_error(candidates[members[a]], candidates[members[b]]));
+    }
   }
   out.rms_reprojection_px = std::sqrt(r.squaredNorm() / static_cast<double>(r.size() / 2));
   out.in_base = flange_in_base * rig.left_in_flange * out.in_camera;  // eq. 10

@@ -135,6 +135,21 @@ TEST(Cli, SimRenderWritesImagesAndTruthThatAgree) {
   EXPECT_GT(visible, 0);
   const auto timing = nlohmann::json::parse(std::ifstream(dir.path() + "/timing.json"));
   EXPECT_GT(timing["timing"]["render_pair_ms_median"].get<double>(), 0.0);
+  EXPECT_EQ(timing["timing"]["supersampling"], 4);  // the shipped cell's
+}
+
+TEST(Cli, SimRenderTakesTheSupersamplingAskedFor) {
+  const testkit::TempDir dir;
+  const auto r = run_binpick("sim render --part wheel_hub --parts 2 --supersampling 1 --out " +
+                             dir.path() + "/scene --json " + dir.path() + "/timing.json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("at 1x1 samples a pixel"), std::string::npos) << r.out;
+  const auto timing = nlohmann::json::parse(std::ifstream(dir.path() + "/timing.json"));
+  EXPECT_EQ(timing["timing"]["supersampling"], 1);
+  const auto bad = run_binpick("sim render --supersampling 3 --out " + dir.path());
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--supersampling: expected 1, 2, 4, 6 or 8, got 3"), std::string::npos)
+      << bad.err;
 }
 
 TEST(Cli, SimRenderOfAnUnknownPartSaysWhichFile) {

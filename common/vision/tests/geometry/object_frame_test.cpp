@@ -260,6 +260,47 @@ TEST(ObjectFrame, FeatureSwappedInFromANeighbourIsRejected) {
   EXPECT_LT(errors.mean_deg(), 0.2);
 }
 
+// A rim fitted 3 px off in both images (partly hidden by its hole's wall) moves its point
+// by about a millimetre: the distances still agree, but at the pose it misses its images by
+// more than the others. Where the pose can absorb the shift (spreading it over every
+// feature), nothing stands out and all are kept.
+TEST(ObjectFrame, FeatureMeasuredPixelsOffIsLeftOut) {
+  std::mt19937_64 engine(41);
+  PixelNoise noise(0.1, 43);
+  Errors kept, left_out;
+  int dropped = 0;
+  for (int i = 0; i < 50; ++i) {
+    Scene s = random_scene(engine, noise, 5);
+    const Eigen::Vector2d off(3 * std::cos(0.7 * i), 3 * std::sin(0.7 * i));
+    s.observations[1].left_px += off;
+    s.observations[1].right_px += off;
+    const ObjectPose r = estimate(s, FrameMethod::stereo_refined);
+    ASSERT_EQ(r.status, PoseStatus::ok) << r.reason;
+    for (const double px : r.reprojection_residual_px) EXPECT_LT(px, 1.0);
+    if (r.features_used.size() == 4) {
+      ASSERT_EQ(r.dropped.size(), 1u);
+      EXPECT_EQ(r.dropped[0].id, s.features[1].id);
+      EXPECT_NE(r.dropped[0].reason.find("misses its images at the pose by"), std::string::npos)
+          << r.dropped[0].reason;
+      if (dropped++ == 0) {
+        std::printf("  dropped %s: %s\n", r.dropped[0].id.c_str(), r.dropped[0].reason.c_str());
+      }
+    }
+    left_out.add(r.in_camera, s.part_in_camera);
+    const ObjectPose all = estimate_object_pose(
+        s.features, s.observations, rig(), flange_in_base(), reference_in_base(),
+        {.method = FrameMethod::stereo_refined, .max_feature_reprojection_px = 1e9});
+    ASSERT_EQ(all.features_used.size(), 5u);
+    kept.add(all.in_camera, s.part_in_camera);
+  }
+  std::printf("  left out in %d of 50 scenes\n", dropped);
+  kept.print("5 of 5, one 3 px off, all kept");
+  left_out.print("the one 3 px off left out where it stands out");
+  EXPECT_GE(dropped, 40);
+  EXPECT_LT(left_out.mean_mm(), 0.7 * kept.mean_mm());
+  EXPECT_LT(left_out.mean_deg(), 0.7 * kept.mean_deg());
+}
+
 TEST(ObjectFrame, ThreeFeaturesOneFromANeighbourCannotBeValidated) {
   std::mt19937_64 engine(31);
   PixelNoise noise(0.1, 37);

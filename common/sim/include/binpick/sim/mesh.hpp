@@ -37,7 +37,9 @@ double top_height(const Mesh& mesh);
 // Triangulates the region inside `outline` and outside every loop of `holes` (indices into
 // `points`; loops may be of either orientation, holes disjoint and inside the outline).
 // Triangles come out counter-clockwise in the plane. Ear clipping with holes bridged into the
-// outline, so every outline and hole edge is an edge of the result by construction.
+// outline, so every outline and hole edge is an edge of the result by construction; then
+// edge flips to the constrained Delaunay triangulation, whose triangles are as compact as
+// those edges allow (a rasteriser pays for every pixel block a sliver crosses).
 std::vector<std::array<int, 3>> triangulate_polygon(const std::vector<Eigen::Vector2d>& points,
                                                     const std::vector<int>& outline,
                                                     const std::vector<std::vector<int>>& holes);

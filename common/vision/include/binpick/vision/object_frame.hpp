@@ -72,6 +72,9 @@ struct ObjectFrameOptions {
   double distance_tolerance = 2e-3;  // [m]
   // Features whose triangulation residual exceeds this are mismatched between the images.
   double max_triangulation_residual_px = 2;
+  // A feature whose stereo reprojection error at the pose exceeds this is left out (the
+  // worst first, while more than 3 remain): right ones miss by tenths of a pixel.
+  double max_feature_reprojection_px = 1.0;
   // Three features closer to a line than this leave the rotation about it undetermined.
   double min_offset_from_line = 5e-3;  // [m]
   int max_iterations = 30;             // of the stereo refinement
