@@ -495,8 +495,13 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
   if (const auto turn = turned_over(part_.part); turn && first_ok) {
     FaceFit none;
     none.pose.status = vision::PoseStatus::too_few_features;
-    auto other = refine(std::move(none), chosen.pose.in_camera * *turn,
-                        std::max(1, options_.refinement_passes));
+    // One pass decides the face (which features the other face finds); the rest of its
+    // passes refine it only if it is the part's, as for the first face.
+    auto other = refine(std::move(none), chosen.pose.in_camera * *turn, 1);
+    const auto take_other = [&] {
+      const Eigen::Isometry3d from = other.pose.in_camera;
+      chosen = refine(std::move(other), from, options_.refinement_passes - 1);
+    };
     const auto tells_apart = [&](const vision::ObjectPose& pose) {
       return pose.status == vision::PoseStatus::ok &&
              std::any_of(pose.features_used.begin(), pose.features_used.end(),
@@ -523,9 +528,9 @@ PartPose PartPoseEstimator::estimate(const StereoView& view, const geometry::Ste
                                  : (face == sim::Face::top ? sim::Face::bottom : sim::Face::top);
     }();
     if (rim_face) {
-      if (face_seen(chosen.pose.in_camera) != *rim_face) chosen = std::move(other);
+      if (face_seen(chosen.pose.in_camera) != *rim_face) take_other();
     } else if (other_face && !this_face) {
-      chosen = std::move(other);
+      take_other();
     } else if (this_face == other_face && (this_face || !models_agree)) {
       ambiguity = "face ambiguous: the top face fits with " +
                   std::to_string(chosen.pose.features_used.size()) + " features, the bottom with " +

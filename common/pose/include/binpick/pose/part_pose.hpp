@@ -168,7 +168,8 @@ class PartPoseEstimator {
   // `refinement_passes` times fitted again from the pose's predicted ellipses (perspective-
   // corrected centres). A part whose file declares bottom-face features (`face: bottom`) is
   // measured as lying either way up: its bottom face's features predicted from the first
-  // pose turned over, and the face whose validated features include one that tells the faces
+  // pose turned over (one pass decides; its refinement passes follow only if it is the
+  // part's face), and the face whose validated features include one that tells the faces
   // apart (the hub's bore; not its hole circle) taken, part z pointing down when upside down;
   // for a part none of whose features does (a brake disc's bore and holes lie in one plane
   // either way up), the face the fine model that matched shows, if the hint's face (the
