@@ -10,7 +10,10 @@
 namespace binpick::pose::detail {
 namespace {
 
-constexpr double kMaxReprojectionPx = 1.0;
+// A right set of features misses its images at the pose by tenths of a pixel (RMS up to
+// 0.39 px over the 39 hub poses of a bin); three features one of which is off, the fit partly
+// absorbing it, by more (0.79 px RMS, 0.94 px the worst, for a pose 13.7 deg wrong).
+constexpr double kMaxReprojectionPx = 0.5;
 
 }  // namespace
 
@@ -140,7 +143,7 @@ vision::ObjectPose solve(std::vector<Measured>& features,
   pose = vision::estimate_object_pose(part_features, observations, rig, flange_in_base,
                                       reference_in_base, options);
   // Three features whose distances agree can still hold a wrong one (a hole's inner wall
-  // taken for its rim): at the pose it then misses its image by pixels, a right set by tenths.
+  // taken for its rim, or a rim fitted a pixel off): at the pose they then miss their images.
   if (pose.status == vision::PoseStatus::ok && pose.rms_reprojection_px > kMaxReprojectionPx) {
     pose.status = vision::PoseStatus::distances_disagree;
     pose.reason = "the features miss their images at the pose by " +
