@@ -6,7 +6,8 @@
 #     a through bore on the axis and optional through holes on a circle. The holes must lie
 #     within one step's ring; they pass through that step and every step below it.
 #   density_kg_m3 or mass_kg (exactly one); look (optional renderer hints, 0..1 / exponent);
-#   mesh.max_chord_error_mm (optional, default 0.05); collision.ring_segments (default 16).
+#   mesh.max_chord_error_mm (optional, default 0.05); collision.ring_segments (default 16):
+#   boxes in the largest ring; smaller rings get as few as keep their corners as close.
 #   features: what the pose estimator finds, at least 3 non-collinear. Either derived from
 #     the geometry (`from: bore`, `from: hole` + `index` from 0; circles on the top face the
 #     hole opens into, normal +z, or with `face: bottom` on the bottom face, z = 0, normal -z,

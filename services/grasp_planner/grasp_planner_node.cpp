@@ -93,6 +93,7 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
                                                const std::set<std::uint32_t>& skip) {
   const Eigen::Matrix3d bin_rotation = bin.pose.linear();
   const Eigen::Vector3d up = bin_rotation.col(2);
+  const double min_lean_cos = std::cos(5 * std::numbers::pi / 180);  // leaning less: flat
   // A positive image angle turns the part about the camera's z (from image x towards y); seen
   // about the bin's z that is the turn with the sign of their dot product (-1 looking down).
   const double sense = overview_camera.linear().col(2).dot(up) < 0 ? -1.0 : 1.0;
@@ -135,13 +136,31 @@ std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates
         Eigen::AngleAxisd(heading + sense * c.angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     // The face's centre, along the floor, where the candidate is.
     const Eigen::Isometry3d pose = at * Eigen::Translation3d(-face.x(), -face.y(), 0);
-    out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(pose), margin});
     // The overview cannot tell an upright part from one upside down (its underside can show
     // the same pattern): the part is also placed flipped, its underside at the matched face
     // (turned over about x, the face's centre moves to -y).
     const Eigen::Isometry3d flipped = at * Eigen::Translation3d(-face.x(), face.y(), face.z()) *
                                       Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX());
-    out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(flipped), margin});
+    // A face that leans (Candidate::face_normal) leans the part about its centre, both ways
+    // the foreshortening allows (the normal and its mirror about the camera's axis): a part
+    // leaning on a neighbour raises its rim far above a flat one's.
+    const Eigen::Vector3d n(c.face_normal.x, c.face_normal.y, c.face_normal.z);
+    std::vector<Eigen::Vector3d> normals{up};
+    if (std::isfinite(n.squaredNorm()) && n.norm() > 0.5) {
+      const Eigen::Vector3d unit = n.normalized();
+      if (unit.dot(up) < min_lean_cos) {
+        const Eigen::Vector3d axis = overview_camera.linear().col(2);
+        normals = {unit, unit - 2 * (unit - unit.dot(axis) * axis)};
+      }
+    }
+    const Eigen::Vector3d face_centre = position + face.z() * up;  // of both placements
+    for (const Eigen::Vector3d& normal : normals) {
+      const Eigen::Isometry3d lean = Eigen::Translation3d(face_centre) *
+                                     Eigen::Quaterniond::FromTwoVectors(up, normal) *
+                                     Eigen::Translation3d(-face_centre);
+      out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(lean * pose), margin});
+      out.push_back({static_cast<int>(c.id), c.part, geometry::to_msg(lean * flipped), margin});
+    }
   }
   return out;
 }

@@ -73,7 +73,10 @@ std::vector<RegisteredPart> load_registered_parts(const cell::CellData& data,
 // turn, about the bin's z, is applied to the reference's heading. Candidates of parts the planner
 // does not know, with non-finite numbers, or in `skip` are left out. One near the target's own
 // position is kept, not taken for the target seen twice: in a pile one part can lie right on top of
-// another. A candidate of an on-edge model (RegisteredPart::on_edge_models) stands on its edge
+// another. A candidate whose face_normal leans more than 5 degrees from the bin's z leans the
+// same: both placements tilted about the face's centre to that normal, and again to its mirror
+// about the camera's optical axis (a foreshortened face leans either way), four in all. A
+// candidate of an on-edge model (RegisteredPart::on_edge_models) stands on its edge
 // (sim::on_edge), its taught face's centre at its position, once: a rod turned over is itself.
 std::vector<grasp::KnownPart> rough_neighbours(const msg::Candidates& candidates,
                                                std::uint32_t target_id,

@@ -182,6 +182,21 @@ void add_ring_boxes(std::vector<Box>& boxes, const Eigen::Vector2d& centre, doub
   }
 }
 
+// How far the corners of a ring of `segments` boxes stand out of a circle of `radius`.
+double ring_corner_excess(double radius, int segments) {
+  return radius * (1 / std::cos(std::numbers::pi / segments) - 1);
+}
+
+// The fewest boxes (a multiple of 4, at most `segments`) for a ring of `radius` whose corners
+// stand out no further than those of the part's largest ring, `largest_radius` in `segments`:
+// a small ring needs fewer boxes for the same shape, and every box costs in every contact.
+int ring_segments(double radius, double largest_radius, int segments) {
+  const double excess = ring_corner_excess(largest_radius, segments);
+  int k = 4;
+  while (k < segments && ring_corner_excess(radius, k) > excess * (1 + 1e-9)) k += 4;
+  return k;
+}
+
 }  // namespace
 
 Mesh make_mesh(const Part& part) {
@@ -196,20 +211,24 @@ std::vector<Box> make_collision_boxes(const Part& part) {
   const int k = part.collision_ring_segments;
   const double chord = part.max_chord_error;
   if (const auto* disc = std::get_if<SteppedDisc>(&part.shape)) {
+    const double largest = disc->steps.front().diameter / 2;  // steps narrow upwards
     double z = 0;
     for (const Step& step : disc->steps) {
       add_ring_boxes(boxes, Eigen::Vector2d::Zero(), disc->bore_diameter / 2, step.diameter / 2, z,
-                     z + step.height, k, chord);
+                     z + step.height, ring_segments(step.diameter / 2, largest, k), chord);
       z += step.height;
     }
     return boxes;
   }
   const Rod& rod = std::get<Rod>(part.shape);
   const double t = rod.thickness;
+  const double largest = std::max(rod.big_eye.diameter, rod.small_eye.diameter) / 2;
   add_ring_boxes(boxes, Eigen::Vector2d::Zero(), rod.big_eye.bore_diameter / 2,
-                 rod.big_eye.diameter / 2, 0, t, k, chord);
+                 rod.big_eye.diameter / 2, 0, t,
+                 ring_segments(rod.big_eye.diameter / 2, largest, k), chord);
   add_ring_boxes(boxes, Eigen::Vector2d(rod.length, 0), rod.small_eye.bore_diameter / 2,
-                 rod.small_eye.diameter / 2, 0, t, k, chord);
+                 rod.small_eye.diameter / 2, 0, t,
+                 ring_segments(rod.small_eye.diameter / 2, largest, k), chord);
   // The shank from well inside one eye's ring to well inside the other's, in a few boxes as
   // wide as its wider end.
   constexpr int shank_boxes = 3;

@@ -104,6 +104,8 @@ void validate(const PileOptions& o) {
           "positive");
   require(o.rest_duration > 0, "PileOptions.rest_duration", o.rest_duration, "positive");
   require(o.time_step > 0, "PileOptions.time_step", o.time_step, "positive");
+  require(o.solver_iterations > 0, "PileOptions.solver_iterations", o.solver_iterations,
+          "positive");
   require(o.inside_tolerance >= 0, "PileOptions.inside_tolerance", o.inside_tolerance,
           "non-negative");
 }
@@ -227,6 +229,7 @@ struct PileWorld::World {
       : bin(b), options(o), boxes(part.collision_boxes), model(rigid_body(part)) {
     const Eigen::Vector3d g = bin.pose.linear().transpose() * Eigen::Vector3d(0, 0, -gravity);
     world.setGravity(to_bt(g));  // the world is the bin frame
+    world.getSolverInfo().m_numIterations = options.solver_iterations;
     add_bin();
     const Eigen::Isometry3d body_in_part_inverse = model.principal.inverse();
     for (const Box& box : boxes) {

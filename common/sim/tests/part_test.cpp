@@ -135,6 +135,37 @@ TEST_P(ShippedPart, CollisionBoxesCoverTheMesh) {
               model.collision_boxes.size(), ratio);
 }
 
+// The hub's flange (130 mm) has the ring_segments' 16 boxes; its 70 mm hub fewer, 12, whose
+// corners stand out of their circle no further than the flange's stand out of its.
+TEST(CollisionBoxes, ASmallerRingGetsFewerBoxesThatStandOutNoFurther) {
+  const PartModel hub = make_part_model(load_part(part_path("wheel_hub")));
+  ASSERT_EQ(hub.part.collision_ring_segments, 16);
+  // How far each ring's box corners reach beyond its radius, the flange's below z = 12 mm.
+  double flange_excess = 0, hub_excess = 0;
+  int flange_boxes = 0, hub_boxes = 0;
+  for (const Box& box : hub.collision_boxes) {
+    const bool flange = box.pose.translation().z() < 12 * mm;
+    (flange ? flange_boxes : hub_boxes) += 1;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d sign((corner & 1) ? 1 : -1, (corner & 2) ? 1 : -1,
+                                 (corner & 4) ? 1 : -1);
+      const Eigen::Vector3d p = box.pose * Eigen::Vector3d(sign.cwiseProduct(box.half_extents));
+      const double r = std::hypot(p.x(), p.y());
+      if (flange) {
+        flange_excess = std::max(flange_excess, r - 65 * mm);
+      } else {
+        hub_excess = std::max(hub_excess, r - 35 * mm);
+      }
+    }
+  }
+  EXPECT_EQ(flange_boxes, 16);
+  EXPECT_EQ(hub_boxes, 12);
+  EXPECT_GT(flange_excess, 1.2 * mm);
+  EXPECT_LE(hub_excess, flange_excess);
+  // Eight boxes would stand out further: 12 is the fewest.
+  EXPECT_GT(35 * mm * (1 / std::cos(std::numbers::pi / 8) - 1), flange_excess);
+}
+
 TEST_P(ShippedPart, HasThreeNonCollinearFeaturesAndGrasps) {
   const PartModel model = make_part_model(load_part(part_path(GetParam().name)));
   EXPECT_GE(model.part.features.size(), 3u);

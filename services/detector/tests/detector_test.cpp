@@ -228,17 +228,22 @@ TEST(CandidateDetector, CandidatesInSeededPilesLieOnParts) {
     found += static_cast<int>(detection.candidates.size());
     for (const auto& c : detection.candidates) {
       // On a part: near the centre of some part's taught face, seen from either side (an
-      // upside-down hub shows the same hole circle), at any angle.
-      double nearest = 1e9;
+      // upside-down hub shows the same hole circle), at any angle: within 4 px of a face
+      // seen within 15 degrees of face-on, 8 px of one leaning more (the face-on pattern
+      // matches a foreshortened face's centre less exactly).
+      double nearest = 1e9;  // in units of that tolerance
       const scenes::PartTruth* part = nullptr;
       for (const auto& t : scene.parts) {
-        const double e = std::hypot(c.image_px.x - t.centre_px.x(), c.image_px.y - t.centre_px.y());
+        const double lean = std::min(t.tilt_deg, 180 - t.tilt_deg);
+        const double e =
+            std::hypot(c.image_px.x - t.centre_px.x(), c.image_px.y - t.centre_px.y()) /
+            (lean <= 15 ? 4 : 8);
         if (e < nearest) {
           nearest = e;
           part = &t;
         }
       }
-      if (nearest > 4) {
+      if (nearest > 1) {
         ++on_nothing;
         ADD_FAILURE() << "seed " << seed << ": candidate at " << c.image_px.x << ", "
                       << c.image_px.y << " score " << c.score << " is on no part";

@@ -167,6 +167,47 @@ TEST(RoughNeighbours, OtherCandidatesLieFlatTurnedByTheirImageAngleFromTheRefere
   EXPECT_NEAR(std::atan2(flipped.linear()(1, 0), flipped.linear()(0, 0)), 0.4 - 0.3, 1e-12);
 }
 
+// A candidate whose face leans (its face_normal) leans too, about its face's centre, upright
+// and upside down, to its normal and to the normal's mirror about the camera's axis; one
+// leaning less than 5 degrees lies flat.
+TEST(RoughNeighbours, ACandidateWhoseFaceLeansLeansBothWaysItsForeshorteningAllows) {
+  use_source_config();
+  const auto cell = reference_cell();
+  const auto model = std::make_shared<const sim::PartModel>(
+      sim::make_part_model(sim::load_part(config::default_config_path("parts/wheel_hub.yaml"))));
+  const Eigen::Vector3d face = sim::taught_face_centre(model->part);
+  const std::vector<grasp_planner::RegisteredPart> parts{{model, hub_reference, face}};
+  const auto overview = cell::overview_camera_pose(cell);
+  const Eigen::Vector3d up = cell.bin.pose.linear().col(2);
+  const Eigen::Vector3d n = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()) * up;
+  msg::Candidates cs;
+  cs.items = {candidate(1, {0.60, 0.05, 0.02}, 0.3), candidate(2, {0.70, -0.05, 0.01}, -0.5),
+              candidate(3, {0.50, -0.05, 0.01}, 0.1)};
+  cs.items[0].face_normal = {n.x(), n.y(), n.z()};
+  const Eigen::Vector3d slight = Eigen::AngleAxisd(0.06, Eigen::Vector3d::UnitY()) * up;
+  cs.items[2].face_normal = {slight.x(), slight.y(), slight.z()};
+  const auto others = grasp_planner::rough_neighbours(cs, 2, parts, overview, cell.bin, 0.005, {});
+  ASSERT_EQ(others.size(), 6u);
+  const Eigen::Vector3d axis = overview.linear().col(2);
+  const Eigen::Vector3d mirror = n - 2 * (n - n.dot(axis) * axis);
+  const Eigen::Vector3d centre = Eigen::Vector3d(0.60, 0.05, 0.02) + face.z() * up;
+  const Eigen::Vector3d underside(face.x(), face.y(), 0);
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Isometry3d pose = geometry::from_msg(others[static_cast<std::size_t>(k)].pose);
+    EXPECT_EQ(others[static_cast<std::size_t>(k)].id, 1);
+    const bool flipped = k % 2 == 1;
+    const Eigen::Vector3d seen =
+        flipped ? Eigen::Vector3d(-pose.linear().col(2)) : Eigen::Vector3d(pose.linear().col(2));
+    EXPECT_NEAR(seen.dot(k < 2 ? n : mirror), 1, 1e-9) << k;
+    EXPECT_TRUE((pose * (flipped ? underside : face)).isApprox(centre, 1e-9)) << k;
+  }
+  for (int k = 4; k < 6; ++k) {
+    const Eigen::Isometry3d pose = geometry::from_msg(others[static_cast<std::size_t>(k)].pose);
+    EXPECT_EQ(others[static_cast<std::size_t>(k)].id, 3);
+    EXPECT_NEAR(std::abs(pose.linear().col(2).dot(up)), 1, 1e-12) << "flat";
+  }
+}
+
 TEST(RoughNeighbours, ARodLiesWithItsFacesCentreWhereItsCandidateIs) {
   use_source_config();
   const auto cell = reference_cell();
@@ -316,10 +357,24 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
           face - Eigen::Vector3d(0, 0, face_z) +
           Eigen::Vector3d(random.uniform(-5, 5), random.uniform(-5, 5), 0) * 1e-3;
       const auto id = static_cast<std::uint32_t>(p.id);
-      at_height.items.push_back(candidate(id, position, angle));
+      // The seen face's normal as the detector gives it: within 8 degrees.
+      const Eigen::Vector3d z = p.pose.linear().col(2);
+      const Eigen::Vector3d seen = upright ? z : Eigen::Vector3d(-z);
+      const Eigen::Vector3d u = seen.unitOrthogonal();
+      const double towards = random.uniform(0, 2 * std::numbers::pi);
+      const Eigen::Vector3d normal =
+          Eigen::AngleAxisd(random.uniform(0, 8) * deg,
+                            std::cos(towards) * u + std::sin(towards) * seen.cross(u)) *
+          seen;
+      auto seen_at = [&](const Eigen::Vector3d& at) {
+        msg::Candidate c = candidate(id, at, angle);
+        c.face_normal = {normal.x(), normal.y(), normal.z()};
+        return c;
+      };
+      at_height.items.push_back(seen_at(position));
       const Eigen::Vector3d camera = overview.translation();
       at_depth.items.push_back(
-          candidate(id, camera + (position - camera) * (1 + random.uniform(-0.03, 0.03)), angle));
+          seen_at(camera + (position - camera) * (1 + random.uniform(-0.03, 0.03))));
     }
     for (const auto& target : pile.parts) {
       grasp::Request r;
@@ -355,7 +410,12 @@ TEST(RoughNeighbours, OnSettledPilesRoughNeighboursRefuseLittleMoreThanTrueOnes)
                                                overview, cell.bin,
                                                grasp_planner::NodeSettings{}.rough_margin);
       };
-      ASSERT_EQ(rough(at_height).size(), 2 * (pile.parts.size() - 1));
+      std::size_t placements = 0;  // 2 for a face lying flat, 4 for one leaning
+      for (const auto& c : at_height.items) {
+        if (c.id == static_cast<std::uint32_t>(target.id)) continue;
+        placements += c.face_normal.z < std::cos(5 * deg) ? 4 : 2;
+      }
+      ASSERT_EQ(rough(at_height).size(), placements);
       tally(height_known, rough(at_height), "rough neighbours at their height");
       tally(depth_rough, rough(at_depth), "rough neighbours at a rough depth");
       tally(none, {}, "no neighbours");

@@ -109,7 +109,9 @@ struct Part {
   std::vector<Feature> features;
   std::vector<Grasp> grasps;
   double max_chord_error = 0.05e-3;  // of circles approximated by polygons
-  int collision_ring_segments = 16;  // boxes per ring of the collision model
+  // Boxes in the largest ring of the collision model; smaller rings get no more than keep
+  // their corners as close to the circle.
+  int collision_ring_segments = 16;
 };
 
 // Reads and validates a part file; every problem is a ConfigError naming file, line and key.

@@ -45,6 +45,9 @@ struct PileOptions {
   double rest_angular_speed = 1.0;  // rad/s
   double rest_duration = 0.25;
   double time_step = 1.0 / 240;
+  // Of Bullet's contact solver a step (its default is 10). Piles at 6 come to rest as often and
+  // lie alike (as many flat), and the solver is a third of a step's cost.
+  int solver_iterations = 6;
   // Slack of the inside check for contact margins and penetration.
   double inside_tolerance = 0.002;
 };
