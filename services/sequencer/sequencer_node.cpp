@@ -27,7 +27,8 @@ std::int64_t steady_ns() {
       .count();
 }
 
-Geometry geometry_of(const service::Runtime& runtime, const cell::CellData& data) {
+Geometry geometry_of(const service::Runtime& runtime, const Settings& settings,
+                     const cell::CellData& data) {
   Geometry g;
   g.overview_camera = cell::overview_camera_pose(runtime.cell());
   g.camera_in_flange = calib::read_hand_eye_file(data.hand_eye_file().string());
@@ -41,6 +42,8 @@ Geometry geometry_of(const service::Runtime& runtime, const cell::CellData& data
   }
   g.overview_distance = (g.overview_camera.inverse() * runtime.cell().bin.pose.translation()).z();
   g.bin = runtime.cell().bin;
+  g.workspace_min = Eigen::Vector3d(settings.workspace_min.data());
+  g.workspace_max = Eigen::Vector3d(settings.workspace_max.data());
   return g;
 }
 
@@ -128,7 +131,7 @@ SequencerNode::SequencerNode(service::Runtime& runtime, const Settings& settings
       settings_(settings),
       data_(data),
       journal_(journal_path(runtime, data)),
-      strategy_(settings, geometry_of(runtime, data), journal_.recovered(),
+      strategy_(settings, geometry_of(runtime, settings, data), journal_.recovered(),
                 static_cast<std::uint64_t>(service::now_ns() / 1000)),
       epoch_ns_(steady_ns()),
       commands_out_(runtime.participant(), bus::topics::robot_command),

@@ -25,7 +25,10 @@ const char* const settings_usage =
   face_view: {min_lean_deg: 20, max_tilt_deg: 40}  a candidate whose face leans more than
                           min_lean (the detector's match, foreshortened) is seen along its
                           normal after the straight view, before the tilts; tilted by at most
-                          max_tilt
+                          max_tilt, and less where a wall is in the way or the flange would
+                          leave the workspace
+  workspace: {min: [-1, -1, 0], max: [1, 1, 1.5]}   the robot's, as the gateway's (flange
+                          origin, base frame, m)
   max_candidates: 10      candidates tried per overview, in priority order
   priority: height        height: the highest in the pile first (nothing above it to meet);
                           score: the best match first
@@ -69,10 +72,10 @@ Settings load_settings(const std::string& path) {
   Settings s;
   if (path.empty()) return s;
   const auto top = config::load_file(path).as_map(
-      {"deadlines_s", "tries", "tilts", "overview_tilts", "face_view", "max_candidates", "priority",
-       "rescan", "max_picks", "max_failed_overviews", "max_fruitless_overviews", "tilted_overviews",
-       "tilted_when_none_pickable", "overview_surface", "parts_left_points", "save_failures",
-       "speeds", "autostart"});
+      {"deadlines_s", "tries", "tilts", "overview_tilts", "face_view", "workspace",
+       "max_candidates", "priority", "rescan", "max_picks", "max_failed_overviews",
+       "max_fruitless_overviews", "tilted_overviews", "tilted_when_none_pickable",
+       "overview_surface", "parts_left_points", "save_failures", "speeds", "autostart"});
   if (const auto v = top.optional("deadlines_s")) {
     const auto m = v->as_map({"move", "overview", "pose", "grasp", "state"});
     s.move_deadline = m.get("move", s.move_deadline, 0.01, 3600);
@@ -98,6 +101,22 @@ Settings load_settings(const std::string& path) {
     const auto m = v->as_map({"min_lean_deg", "max_tilt_deg"});
     s.face_view_min_lean = m.get("min_lean_deg", s.face_view_min_lean / kDeg, 0, 90) * kDeg;
     s.face_view_max_tilt = m.get("max_tilt_deg", s.face_view_max_tilt / kDeg, 0, 60) * kDeg;
+  }
+  if (const auto v = top.optional("workspace")) {
+    const auto m = v->as_map({"min", "max"});
+    const auto corner = [](const config::Value& c) {
+      const auto items = c.as_list();
+      if (items.size() != 3) c.fail("expected [x, y, z] in metres");
+      return std::array<double, 3>{items[0].as_double(-100, 100), items[1].as_double(-100, 100),
+                                   items[2].as_double(-100, 100)};
+    };
+    s.workspace_min = corner(m.required("min"));
+    const auto max = m.required("max");
+    s.workspace_max = corner(max);
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (s.workspace_max[i] <= s.workspace_min[i])
+        max.fail("every coordinate must be above min's");
+    }
   }
   s.max_candidates =
       static_cast<int>(top.get("max_candidates", std::int64_t{s.max_candidates}, 1, 1000));

@@ -2,6 +2,7 @@
 // retry (Fig. 15), the re-scan policy and the run's limits. Every key is optional.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -48,7 +49,11 @@ struct Settings {
   // view it picked fewer: eval bins, 10 bins of 20 hubs, 148 against 155 straight first.)
   double face_view_min_lean = 0.3490658503988659;  // 20°
   double face_view_max_tilt = 0.6981317007977318;  // 40°
-  int max_candidates = 10;                         // tried per overview, in `priority` order
+  // The robot's workspace, the box its flange origin stays in (base frame [m], the robot
+  // gateway's): a view along a face's normal is tilted less rather than leave it.
+  std::array<double, 3> workspace_min{-1.0, -1.0, 0.0};
+  std::array<double, 3> workspace_max{1.0, 1.0, 1.5};
+  int max_candidates = 10;  // tried per overview, in `priority` order
   Priority priority = Priority::height;
   Rescan rescan = Rescan::after_pick;
   int max_picks = 0;  // the run ends after this many placed parts; 0: until the bin is empty

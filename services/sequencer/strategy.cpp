@@ -152,15 +152,21 @@ Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& t
     return fine_camera(geometry, target, distance, nullptr);
   }
   // Turned back towards straight down in steps while a wall stands in the line of sight
-  // (a face leaning towards a near wall), which also keeps the robot inside the bin's space.
+  // (a face leaning towards a near wall), which also keeps the robot inside the bin's space,
+  // or while the flange would be out of the robot's reach (a face leaning away from it: the
+  // robot would refuse the view).
   constexpr double step = 5 * std::numbers::pi / 180;
   constexpr double wall_clearance = 0.05;  // [m]: the part's far side is seen over it too
   for (double angle = std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt); angle > 0;
        angle -= step) {
     const Eigen::Matrix3d axes = Eigen::AngleAxisd(angle, turn.normalized()) * down;
     const Eigen::Isometry3d centre = rig_centre_view(axes, target, distance);
-    if (sees_over_the_walls(geometry.bin, target, centre.translation(), wall_clearance)) {
-      return centre * Eigen::Translation3d(-geometry.rig_centre_in_camera);
+    Eigen::Isometry3d camera = centre * Eigen::Translation3d(-geometry.rig_centre_in_camera);
+    const Eigen::Vector3d flange = flange_for_camera(geometry, camera).translation();
+    if (sees_over_the_walls(geometry.bin, target, centre.translation(), wall_clearance) &&
+        (flange.array() >= geometry.workspace_min.array()).all() &&
+        (flange.array() <= geometry.workspace_max.array()).all()) {
+      return camera;
     }
   }
   return fine_camera(geometry, target, distance, nullptr);

@@ -88,6 +88,9 @@ struct Geometry {
   // overview looks at.
   double overview_distance = 1.0;
   sim::Bin bin;  // the cell file's
+  // The robot's workspace: the box the flange origin stays in (Settings::workspace_min/max).
+  Eigen::Vector3d workspace_min{-1.0, -1.0, 0.0};
+  Eigen::Vector3d workspace_max{1.0, 1.0, 1.5};
 };
 
 // What an overview's surface (Candidates.surface) shows standing on the bin floor: its points
@@ -117,7 +120,8 @@ bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
 // The fine-search left camera seeing `target` along its face's outward normal `face_normal`
 // (base frame, unit): fine_camera's straight view turned towards it about the target, by at
 // most `max_tilt` [rad] (the rest is left to the fine search's affine fit), and less where a
-// wall would stand between (sees_over_the_walls, 50 mm to spare).
+// wall would stand between (sees_over_the_walls, 50 mm to spare) or the flange would leave
+// the robot's workspace.
 Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Eigen::Vector3d& face_normal, double max_tilt);
 // The overview camera turned by `tilt` about its own axis through the point overview_distance

@@ -227,6 +227,32 @@ TEST(Geometry, AFaceLeaningTowardsANearWallIsSeenOverTheWall) {
   EXPECT_FALSE(sees_over_the_walls(g.bin, target, {0, 0.4, 0.3}, 0.05));
 }
 
+// A face leaning away from the robot: along its normal the flange would leave the robot's
+// workspace (which the robot refuses); the view turns back until the flange is within it.
+TEST(Geometry, AFaceLeaningAwayFromTheRobotIsSeenFromWithinItsWorkspace) {
+  auto g = test_geometry();
+  g.rig_centre_in_camera = Eigen::Vector3d(0.05, 0, 0);
+  g.bin.inner_size_x = g.bin.inner_size_y = 2;  // walls far away
+  g.workspace_max = Eigen::Vector3d(0.35, 1, 1.5);
+  const double deg = 3.14159265358979323846 / 180;
+  const Eigen::Vector3d target(0.1, 0, 0.06);
+  const Eigen::Vector3d normal(std::sin(40 * deg), 0, std::cos(40 * deg));
+  const auto view = face_camera(g, target, 0.5, normal, 40 * deg);
+  const double tilt = std::acos(-view.linear().col(2).z());
+  EXPECT_GT(tilt, 5 * deg);
+  EXPECT_LT(tilt, 40 * deg);
+  EXPECT_LT(view.linear().col(2).x(), 0) << "still looking back along the normal";
+  EXPECT_LE(flange_for_camera(g, view).translation().x(), 0.35);
+  // 5 degrees more would have left the workspace; with room for the whole 40, all 40.
+  g.workspace_max.x() = 1;
+  const auto whole = face_camera(g, target, 0.5, normal, 40 * deg);
+  EXPECT_NEAR(std::acos(-whole.linear().col(2).z()), 40 * deg, 1e-9);
+  const Eigen::Isometry3d more =
+      Eigen::Translation3d(target) * Eigen::AngleAxisd(5 * deg, Eigen::Vector3d::UnitY()) *
+      Eigen::Translation3d(-target) * view;
+  EXPECT_GT(flange_for_camera(g, more).translation().x(), 0.35);
+}
+
 TEST(Geometry, APartRegisteredWithItsOwnFineDistanceIsSeenFromThere) {
   auto g = test_geometry();
   g.part_fine_distance["connecting_rod"] = 0.77;
@@ -1012,6 +1038,7 @@ tries: 4
 tilts: [{axis: y, deg: 10}, {axis: x, deg: -20}]
 overview_tilts: [{axis: y, deg: 25}]
 face_view: {min_lean_deg: 15, max_tilt_deg: 30}
+workspace: {min: [-0.5, -0.8, 0.1], max: [0.9, 0.8, 1.2]}
 max_candidates: 3
 rescan: when_spent
 max_picks: 7
@@ -1034,6 +1061,8 @@ autostart: false
   EXPECT_NEAR(s.overview_tilts[0].angle, 25 * 3.14159265358979 / 180, 1e-12);
   EXPECT_NEAR(s.face_view_min_lean, 15 * 3.14159265358979 / 180, 1e-12);
   EXPECT_NEAR(s.face_view_max_tilt, 30 * 3.14159265358979 / 180, 1e-12);
+  EXPECT_EQ(s.workspace_min, (std::array<double, 3>{-0.5, -0.8, 0.1}));
+  EXPECT_EQ(s.workspace_max, (std::array<double, 3>{0.9, 0.8, 1.2}));
   EXPECT_EQ(s.rescan, Rescan::when_spent);
   EXPECT_EQ(s.max_picks, 7);
   EXPECT_EQ(s.tilted_overviews, 1);
@@ -1050,7 +1079,9 @@ autostart: false
   for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
                           "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
                           "overview_tilts: [{axis: x, deg: 5}]\ntilted_overviews: 2\n",
-                          "face_view: {max_tilt_deg: 70}\n"}) {
+                          "face_view: {max_tilt_deg: 70}\n",
+                          "workspace: {min: [0, 0, 0], max: [1, 1]}\n",
+                          "workspace: {min: [0, 0, 0], max: [1, -1, 1]}\n"}) {
     EXPECT_THROW(load_settings(dir.write("bad.yaml", bad)), config::ConfigError) << bad;
   }
 }
