@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "binpick/geometry/pose.hpp"
@@ -132,6 +133,9 @@ bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
   // Where the line of sight leaves the bin's inside (x, y), as a fraction of the way.
   double leaves = 1;
   const double half[2] = {bin.inner_size_x / 2, bin.inner_size_y / 2};
+  // A target off the inside (a part on a wall's top, a rough position a little off) has no
+  // wall in front of it to look over.
+  if (std::abs(a.x()) > half[0] || std::abs(a.y()) > half[1]) return true;
   for (int i = 0; i < 2; ++i) {
     if (std::abs(d[i]) > 1e-12) {
       leaves = std::min(leaves, ((d[i] > 0 ? half[i] : -half[i]) - a[i]) / d[i]);
@@ -139,6 +143,37 @@ bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
   }
   return leaves >= 1 || a.z() + std::max(0.0, leaves) * d.z() >= bin.wall_height + clearance;
 }
+
+namespace {
+
+// A turned view whose line of sight meets a wall, or whose flange the robot cannot reach, is
+// turned back towards straight down in these steps.
+constexpr double kTurnBackStep = 5 * std::numbers::pi / 180;
+constexpr double kWallClearance = 0.05;  // [m]: the part's far side is seen over the wall too
+
+bool within_reach(const Geometry& geometry, const Eigen::Vector3d& target,
+                  const Eigen::Isometry3d& camera) {
+  const Eigen::Vector3d eye = camera * geometry.rig_centre_in_camera;
+  const Eigen::Vector3d flange = flange_for_camera(geometry, camera).translation();
+  return sees_over_the_walls(geometry.bin, target, eye, kWallClearance) &&
+         (flange.array() >= geometry.workspace_min.array()).all() &&
+         (flange.array() <= geometry.workspace_max.array()).all();
+}
+
+// camera_at(angle) for the largest of `angle`, angle - kTurnBackStep, ... above 0 that is
+// within reach; none when only the straight view would be.
+template <class CameraAt>
+std::optional<Eigen::Isometry3d> turned_into_reach(const Geometry& geometry,
+                                                   const Eigen::Vector3d& target, double angle,
+                                                   const CameraAt& camera_at) {
+  for (; angle > 1e-9; angle -= kTurnBackStep) {
+    const Eigen::Isometry3d camera = camera_at(angle);
+    if (within_reach(geometry, target, camera)) return camera;
+  }
+  return std::nullopt;
+}
+
+}  // namespace
 
 Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Eigen::Vector3d& face_normal,
@@ -151,25 +186,25 @@ Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& t
   if (turn.norm() < 1e-9 || axis.dot(towards) <= 0) {
     return fine_camera(geometry, target, distance, nullptr);
   }
-  // Turned back towards straight down in steps while a wall stands in the line of sight
-  // (a face leaning towards a near wall), which also keeps the robot inside the bin's space,
-  // or while the flange would be out of the robot's reach (a face leaning away from it: the
-  // robot would refuse the view).
-  constexpr double step = 5 * std::numbers::pi / 180;
-  constexpr double wall_clearance = 0.05;  // [m]: the part's far side is seen over it too
-  for (double angle = std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt); angle > 0;
-       angle -= step) {
+  // A face leaning towards a near wall, or away from the robot, is seen less obliquely.
+  const auto along = [&](double angle) {
     const Eigen::Matrix3d axes = Eigen::AngleAxisd(angle, turn.normalized()) * down;
-    const Eigen::Isometry3d centre = rig_centre_view(axes, target, distance);
-    Eigen::Isometry3d camera = centre * Eigen::Translation3d(-geometry.rig_centre_in_camera);
-    const Eigen::Vector3d flange = flange_for_camera(geometry, camera).translation();
-    if (sees_over_the_walls(geometry.bin, target, centre.translation(), wall_clearance) &&
-        (flange.array() >= geometry.workspace_min.array()).all() &&
-        (flange.array() <= geometry.workspace_max.array()).all()) {
-      return camera;
-    }
-  }
-  return fine_camera(geometry, target, distance, nullptr);
+    return rig_centre_view(axes, target, distance) *
+           Eigen::Translation3d(-geometry.rig_centre_in_camera);
+  };
+  return turned_into_reach(geometry, target,
+                           std::min(std::atan2(turn.norm(), axis.dot(towards)), max_tilt), along)
+      .value_or(fine_camera(geometry, target, distance, nullptr));
+}
+
+std::optional<Eigen::Isometry3d> tilted_camera(const Geometry& geometry,
+                                               const Eigen::Vector3d& target, double distance,
+                                               const Tilt& tilt) {
+  const double sign = tilt.angle < 0 ? -1 : 1;
+  return turned_into_reach(geometry, target, std::abs(tilt.angle), [&](double angle) {
+    const Tilt less{tilt.axis, sign * angle};
+    return fine_camera(geometry, target, distance, &less);
+  });
 }
 
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt) {
@@ -829,7 +864,7 @@ std::size_t Strategy::views_before_tilts(const msg::Candidate& c) const {
   return leans ? 2 : 1;
 }
 
-void Strategy::fine_view(Output& out, Now now) {
+bool Strategy::fine_view(Output& out, Now now) {
   auto& p = *pick_;
   const auto attempt = p.entry.attempt;
   // Straight down; then, for a face the overview saw leaning, along its normal (its features
@@ -845,17 +880,25 @@ void Strategy::fine_view(Output& out, Now now) {
   const auto camera = along_face
                           ? face_camera(geometry_, target, distance, Eigen::Vector3d(n.x, n.y, n.z),
                                         settings_.face_view_max_tilt)
-                          : fine_camera(geometry_, target, distance, tilt);
+                      : tilt ? tilted_camera(geometry_, target, distance, *tilt)
+                             : fine_camera(geometry_, target, distance, nullptr);
+  if (!camera) {
+    event(out, "tilt",
+          "candidate " + std::to_string(p.candidate.id) + ", view " + std::to_string(attempt) +
+              " skipped: every tilt about " + tilt->axis +
+              " meets a wall or leaves the robot's workspace");
+    return false;
+  }
   msg::RobotCommand c;
   c.header.request_id = next_request_id();
   c.kind = msg::RobotCommandKind::move;
   msg::Waypoint w;
-  w.flange_pose = geometry::to_msg(flange_for_camera(geometry_, camera));
+  w.flange_pose = geometry::to_msg(flange_for_camera(geometry_, *camera));
   w.speed = settings_.travel_speed;
   c.waypoints.push_back(w);
   p.entry.record.attempts = attempt;
   journal(out, "fine_search", c.header.request_id);
-  const double view_tilt_deg = std::acos(std::clamp(-camera.linear().col(2).dot(up), -1.0, 1.0)) *
+  const double view_tilt_deg = std::acos(std::clamp(-camera->linear().col(2).dot(up), -1.0, 1.0)) *
                                180 / 3.14159265358979323846;
   const std::string view =
       along_face ? "along the face's normal, tilted " + fixed(view_tilt_deg, 1) + " deg"
@@ -869,15 +912,15 @@ void Strategy::fine_view(Output& out, Now now) {
             view,
         c.header.request_id);
   issue(out, {.phase = Phase::to_fine, .id = c.header.request_id, .command = c}, now);
+  return true;
 }
 
 void Strategy::view_failed(Output& out, const std::string& why, Now now) {
   auto& p = *pick_;
   save_failure(out, why);
-  if (p.entry.attempt < settings_.tilts.size() + views_before_tilts(p.candidate)) {
+  while (p.entry.attempt < settings_.tilts.size() + views_before_tilts(p.candidate)) {
     ++p.entry.attempt;
-    fine_view(out, now);
-    return;
+    if (fine_view(out, now)) return;
   }
   close_pick(out, msg::Status::failed, why, now);
   next_candidate(out, now);

@@ -113,8 +113,8 @@ double fine_distance_of(const Geometry& geometry, const std::string& part);
 // its own axis through the target (null: none).
 Eigen::Isometry3d fine_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Tilt* tilt);
-// Whether the line of sight from `target` (inside the bin) to `eye` passes over the bin's walls
-// with `clearance` [m] to spare, or stays inside them.
+// Whether the line of sight from `target` to `eye` passes over the bin's walls with `clearance`
+// [m] to spare, or stays inside them; true for a target outside the bin's inside.
 bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
                          const Eigen::Vector3d& eye, double clearance);
 // The fine-search left camera seeing `target` along its face's outward normal `face_normal`
@@ -124,6 +124,11 @@ bool sees_over_the_walls(const sim::Bin& bin, const Eigen::Vector3d& target,
 // the robot's workspace.
 Eigen::Isometry3d face_camera(const Geometry& geometry, const Eigen::Vector3d& target,
                               double distance, const Eigen::Vector3d& face_normal, double max_tilt);
+// fine_camera turned by `tilt`, less where a wall would stand between or the flange would leave
+// the workspace (as face_camera); none when only the straight view would be left.
+std::optional<Eigen::Isometry3d> tilted_camera(const Geometry& geometry,
+                                               const Eigen::Vector3d& target, double distance,
+                                               const Tilt& tilt);
 // The overview camera turned by `tilt` about its own axis through the point overview_distance
 // ahead (null: the overview camera).
 Eigen::Isometry3d overview_view(const Geometry& geometry, const Tilt* tilt);
@@ -240,7 +245,8 @@ class Strategy {
   // The fine views of a candidate before the tilts: straight down, and along its face's
   // normal when that leans more than settings.face_view_min_lean.
   std::size_t views_before_tilts(const msg::Candidate& c) const;
-  void fine_view(Output& out, Now now);
+  // Sends the pick's view `attempt`; false (nothing sent) for a tilt out of reach.
+  bool fine_view(Output& out, Now now);
   void view_failed(Output& out, const std::string& why, Now now);
   void planned(Output& out, const msg::GraspPlan& plan, Now now);
   void send_segment(Output& out, std::size_t index, const std::string& state, Now now);

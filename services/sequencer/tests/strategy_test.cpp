@@ -30,6 +30,7 @@ Geometry test_geometry() {
   g.overview_camera.translation() = Eigen::Vector3d(0, 0, 1.4);
   g.camera_in_flange.translation() = Eigen::Vector3d(0, 0.08, 0.05);
   g.fine_distance = 0.5;
+  g.bin.inner_size_x = 1.6;  // FakeCell's candidates lie 0.1 m apart along x
   return g;
 }
 
@@ -43,8 +44,8 @@ bool has_kind(const msg::RobotCommand& c, msg::WaypointKind kind) {
 class Harness {
  public:
   explicit Harness(Settings settings = {}, const JournalContents& journal = {},
-                   PickJournal* file = nullptr)
-      : strategy(std::move(settings), test_geometry(), journal, 1000), file_(file) {}
+                   PickJournal* file = nullptr, const Geometry& geometry = test_geometry())
+      : strategy(std::move(settings), geometry, journal, 1000), file_(file) {}
 
   Now now() const { return {t, 1'800'000'000'000'000'000 + static_cast<std::int64_t>(t * 1e9)}; }
 
@@ -225,6 +226,9 @@ TEST(Geometry, AFaceLeaningTowardsANearWallIsSeenOverTheWall) {
   EXPECT_TRUE(sees_over_the_walls(g.bin, target, {0.1, 0.1, 0.5}, 0.05));
   EXPECT_TRUE(sees_over_the_walls(g.bin, target, {0, 0.4, 0.9}, 0.05));
   EXPECT_FALSE(sees_over_the_walls(g.bin, target, {0, 0.4, 0.3}, 0.05));
+  // From beyond the wall's inner face there is no wall in front to look over.
+  const Eigen::Vector3d on_wall(0, g.bin.inner_size_y / 2 + 0.005, 0.2);
+  EXPECT_TRUE(sees_over_the_walls(g.bin, on_wall, {0, 0.4, 0.3}, 0.05));
 }
 
 // A face leaning away from the robot: along its normal the flange would leave the robot's
@@ -247,10 +251,57 @@ TEST(Geometry, AFaceLeaningAwayFromTheRobotIsSeenFromWithinItsWorkspace) {
   g.workspace_max.x() = 1;
   const auto whole = face_camera(g, target, 0.5, normal, 40 * deg);
   EXPECT_NEAR(std::acos(-whole.linear().col(2).z()), 40 * deg, 1e-9);
-  const Eigen::Isometry3d more =
-      Eigen::Translation3d(target) * Eigen::AngleAxisd(5 * deg, Eigen::Vector3d::UnitY()) *
-      Eigen::Translation3d(-target) * view;
+  const Eigen::Isometry3d more = Eigen::Translation3d(target) *
+                                 Eigen::AngleAxisd(5 * deg, Eigen::Vector3d::UnitY()) *
+                                 Eigen::Translation3d(-target) * view;
   EXPECT_GT(flange_for_camera(g, more).translation().x(), 0.35);
+}
+
+// A tilted fine view whose flange would leave the workspace turns back (in 5 degree steps) until
+// it is within it; a tilt towards a near wall, blocked at every angle, is not taken.
+TEST(Geometry, ATiltedViewTurnsBackIntoReachOrIsNotTaken) {
+  auto g = test_geometry();
+  g.bin.inner_size_x = g.bin.inner_size_y = 2;  // walls far away
+  const double deg = 3.14159265358979323846 / 180;
+  const Eigen::Vector3d target(0.1, 0, 0.06);
+  const Tilt tilt{'y', 30 * deg};
+  const auto whole = tilted_camera(g, target, 0.5, tilt);
+  ASSERT_TRUE(whole.has_value());
+  EXPECT_TRUE(whole->isApprox(fine_camera(g, target, 0.5, &tilt), 1e-12));
+  const double x_whole = flange_for_camera(g, *whole).translation().x();
+  const double x_straight =
+      flange_for_camera(g, fine_camera(g, target, 0.5, nullptr)).translation().x();
+  ASSERT_GT(std::abs(x_whole - x_straight), 0.1);
+  (x_whole > x_straight ? g.workspace_max.x() : g.workspace_min.x()) = (x_whole + x_straight) / 2;
+  const auto in_workspace = [&](const Eigen::Isometry3d& camera) {
+    const Eigen::Vector3d f = flange_for_camera(g, camera).translation();
+    return (f.array() >= g.workspace_min.array()).all() &&
+           (f.array() <= g.workspace_max.array()).all();
+  };
+  const auto less = tilted_camera(g, target, 0.5, tilt);
+  ASSERT_TRUE(less.has_value());
+  EXPECT_TRUE(in_workspace(*less));
+  const double angle =
+      Eigen::AngleAxisd(less->linear().transpose() * g.overview_camera.linear()).angle();
+  EXPECT_GT(angle, 4 * deg);
+  EXPECT_LT(angle, 26 * deg);
+  EXPECT_NEAR(std::remainder(angle, 5 * deg), 0, 1e-9);
+  const Tilt more{'y', angle + 5 * deg};
+  EXPECT_FALSE(in_workspace(fine_camera(g, target, 0.5, &more))) << "turned back no further";
+  const Tilt other_way{'y', -30 * deg};
+  const auto away = tilted_camera(g, target, 0.5, other_way);
+  ASSERT_TRUE(away.has_value());
+  EXPECT_TRUE(away->isApprox(fine_camera(g, target, 0.5, &other_way), 1e-12));
+
+  // 10 mm from the +y wall (the reference bin's): a tilt about x by a negative angle moves the
+  // rig towards +y, and the wall hides the part at every angle down to 5 degrees.
+  const auto walled = test_geometry();
+  const Eigen::Vector3d by_wall(0, walled.bin.inner_size_y / 2 - 0.01, 0.02);
+  EXPECT_FALSE(tilted_camera(walled, by_wall, 0.5, {'x', -15 * deg}).has_value());
+  const Tilt from_wall{'x', 15 * deg};
+  const auto clear = tilted_camera(walled, by_wall, 0.5, from_wall);
+  ASSERT_TRUE(clear.has_value());
+  EXPECT_TRUE(clear->isApprox(fine_camera(walled, by_wall, 0.5, &from_wall), 1e-12));
 }
 
 TEST(Geometry, APartRegisteredWithItsOwnFineDistanceIsSeenFromThere) {
@@ -477,6 +528,35 @@ TEST(Strategy, PoseFailureTiltsTheCameraThenTakesTheNextCandidate) {
   EXPECT_EQ(h.strategy.mode(), Mode::finished);
   EXPECT_EQ(h.strategy.end_reason(), "parts left, none pickable: pose_failed 1");
   EXPECT_TRUE(h.saw("none_pickable"));
+}
+
+// The robot's workspace ends just beyond the straight view's flange in +x: the tilts that
+// would leave it there (one of each pair about y) are not sent; the rest are.
+TEST(Strategy, ATiltOutOfTheRobotsReachIsSkippedNotSent) {
+  auto g = test_geometry();
+  const Eigen::Vector3d target(0.1, 0.05, 0.05);  // FakeCell's candidate 1
+  g.workspace_max.x() =
+      flange_for_camera(g, fine_camera(g, target, g.fine_distance, nullptr)).translation().x() +
+      0.01;
+  FakeCell cell({{.id = 1, .score = 0.9, .pose_from_view = 0}});
+  cell.max_flange_x = g.workspace_max.x();
+  Harness h({}, {}, nullptr, g);
+  h.start(cell);
+  h.run(cell);
+  ASSERT_FALSE(h.records.empty());
+  EXPECT_EQ(h.records[0].status, msg::Status::failed);
+  EXPECT_EQ(h.records[0].reason.rfind("pose_failed: ", 0), 0u) << h.records[0].reason;
+  const auto fine_views =
+      std::count_if(cell.captures.begin(), cell.captures.end(),
+                    [](const auto& c) { return c.purpose == msg::CapturePurpose::fine; });
+  const auto picks = static_cast<std::ptrdiff_t>(h.records.size());
+  EXPECT_EQ(fine_views, picks * (1 + 6)) << "straight, then six of the eight tilts, each pick";
+  EXPECT_EQ(std::count_if(h.events.begin(), h.events.end(),
+                          [](const Event& e) {
+                            return e.detail.find("skipped: every tilt about y") !=
+                                   std::string::npos;
+                          }),
+            picks * 2);
 }
 
 TEST(Strategy, ALeaningCandidateIsSeenAlongItsFaceNormalWhenTheStraightViewFails) {
@@ -1076,12 +1156,12 @@ autostart: false
   const auto shipped = load_settings(testkit::source_path("config/sequencer.yaml"));
   EXPECT_EQ(shipped.tilted_overviews, 6);
   EXPECT_EQ(shipped.overview_tilts, Settings{}.overview_tilts);
-  for (const auto* bad : {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
-                          "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
-                          "overview_tilts: [{axis: x, deg: 5}]\ntilted_overviews: 2\n",
-                          "face_view: {max_tilt_deg: 70}\n",
-                          "workspace: {min: [0, 0, 0], max: [1, 1]}\n",
-                          "workspace: {min: [0, 0, 0], max: [1, -1, 1]}\n"}) {
+  for (const auto* bad :
+       {"tries: 0\n", "rescan: sometimes\n", "tilts: [{axis: z, deg: 5}]\n",
+        "deadline_s: {move: 1}\n", "speeds: {travel: -1}\n",
+        "overview_tilts: [{axis: x, deg: 5}]\ntilted_overviews: 2\n",
+        "face_view: {max_tilt_deg: 70}\n", "workspace: {min: [0, 0, 0], max: [1, 1]}\n",
+        "workspace: {min: [0, 0, 0], max: [1, -1, 1]}\n"}) {
     EXPECT_THROW(load_settings(dir.write("bad.yaml", bad)), config::ConfigError) << bad;
   }
 }
