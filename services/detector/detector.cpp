@@ -47,12 +47,24 @@ vision::SearchOptions default_search() {
 vision::SurfaceOptions overview_surface_options() {
   vision::SurfaceOptions o;
   o.image_scale = 0.5;
-  o.min_depth = 0.9;
-  o.max_depth = 1.5;
+  o.min_depth = 0;
+  o.max_depth = 0;
   o.cell_size = 0.005;
   // From 1.4 m plain faces and the floor match poorly: without this, a fifth of the points
   // lay over 15 mm nearer than any surface around them (4 % with it, the rendered pile).
   o.min_texture = 4;
+  return o;
+}
+
+vision::SurfaceOptions with_cell_depth_range(vision::SurfaceOptions o,
+                                             const cell::CellConfig& cell) {
+  if (o.max_depth > 0) return o;
+  // Piles stay below the walls' top; the margins hold the tilted overviews' far corners and
+  // parts leaning out above the rim.
+  constexpr double above_walls = 0.3, below_floor = 0.1;  // [m]
+  const double floor = cell.poses.overview_height;
+  o.min_depth = std::max(0.05, floor - cell.bin.wall_height - above_walls);
+  o.max_depth = floor + below_floor;
   return o;
 }
 

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "binpick/cell/cell_config.hpp"
 #include "binpick/cell/cell_data.hpp"
 #include "binpick/geometry/camera.hpp"
 #include "binpick/msg/types.hpp"
@@ -64,10 +65,14 @@ struct LeftCamera {
 // candidates. The region of interest is the detector's (the bin), whatever `roi` says.
 vision::SearchOptions default_search();
 
-// The overview pair's surface (DetectorNode): half-size images, 0.9-1.5 m from the left
-// camera (the reference cell's bin from its 1.4 m overview, floor to above the rim), one point
-// per 5 mm, where the image has texture (4 grey/px).
+// The overview pair's surface (DetectorNode): half-size images, one point per 5 mm, where the
+// image has texture (4 grey/px); its depth range unset (0), for with_cell_depth_range.
 vision::SurfaceOptions overview_surface_options();
+// `o` with an unset depth range (max_depth 0) set to the cell's bin as its overview sees it:
+// from 0.3 m above the walls' top to 0.1 m below the floor (config/cell.yaml's: 0.9-1.5 m from
+// its 1.4 m overview; the brake-disc cell's 2.1 m: 1.6-2.2 m). A range given is kept.
+vision::SurfaceOptions with_cell_depth_range(vision::SurfaceOptions o,
+                                             const cell::CellConfig& cell);
 
 struct Detection {
   std::vector<msg::Candidate> candidates;  // best first; ids 1, 2, ... in that order

@@ -59,7 +59,9 @@ settings file (every key optional):
   surface:                    # the bin's surface from the overview pair, for the planner
     measure: true             # false: Candidates.surface stays empty
     image_scale: 0.5          # of the images block-matched (0.25..1)
-    depth_mm: [900, 1500]     # from the left camera, the range searched
+    depth_mm: [900, 1500]     # from the left camera, the range searched (default: 0.3 m
+                              # above the bin's walls to 0.1 m below its floor, as seen from
+                              # the cell's overview; these for config/cell.yaml)
     cell_mm: 5                # one point per cell of this grid
     min_texture: 4            # grey/px of gradient a block needs: SGBM fills plain faces
                               # with a neighbour's depth (0: every block)
@@ -153,7 +155,9 @@ int main(int argc, char** argv) {
     if (s.surface) {
       const auto rig = pose::load_rig(data);
       try {
-        surface.emplace(vision::SurfaceMeasurer(rig, *s.surface), rig.left_in_flange);
+        surface.emplace(vision::SurfaceMeasurer(
+                            rig, detector::with_cell_depth_range(*s.surface, runtime.cell())),
+                        rig.left_in_flange);
       } catch (const std::invalid_argument& e) {
         throw config::ConfigError(data.stereo_file().string(), 0, "", e.what());
       }

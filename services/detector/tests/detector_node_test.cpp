@@ -194,7 +194,8 @@ TEST(DetectorNode, OverviewPairsAlsoCarryTheBinsSurface) {
                                         {}, true, 0.6);
 
   NodeOnTheBus bus(detector::OverviewSurface{
-      vision::SurfaceMeasurer(cell.rig, detector::overview_surface_options()),
+      vision::SurfaceMeasurer(cell.rig, detector::with_cell_depth_range(
+                                            detector::overview_surface_options(), cell.config)),
       cell.rig.left_in_flange});
   const auto ask = [&](std::uint64_t id, const cv::Mat& right) {
     const auto reply = bus.ask(bus.frame(id, pair.left, right));

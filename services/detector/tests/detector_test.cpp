@@ -261,6 +261,27 @@ TEST(CandidateDetector, CandidatesInSeededPilesLieOnParts) {
   EXPECT_LT(median(mm_errors), 15);
 }
 
+// The overview surface's depth range follows the cell: the brake-disc cell's bin lies 2.1 m
+// below its overview, beyond the reference cell's 0.9-1.5 m (its surface was empty, so a bin
+// with two discs the detector missed ended "bin empty").
+TEST(CandidateDetector, TheOverviewSurfaceSpansTheCellsBin) {
+  const auto reference = cell::load_cell_config(config::default_config_path("cell.yaml"));
+  const auto o = detector::with_cell_depth_range(detector::overview_surface_options(), reference);
+  EXPECT_NEAR(o.min_depth, 0.9, 1e-9);
+  EXPECT_NEAR(o.max_depth, 1.5, 1e-9);
+  const auto disc_cell =
+      cell::load_cell_config(config::default_config_path("brake-disc-cell/cell.yaml"));
+  const auto d = detector::with_cell_depth_range(detector::overview_surface_options(), disc_cell);
+  EXPECT_NEAR(d.min_depth, 1.6, 1e-9);
+  EXPECT_NEAR(d.max_depth, 2.2, 1e-9);
+  auto given = detector::overview_surface_options();
+  given.min_depth = 0.5;
+  given.max_depth = 0.8;
+  const auto kept = detector::with_cell_depth_range(given, disc_cell);
+  EXPECT_EQ(kept.min_depth, 0.5);
+  EXPECT_EQ(kept.max_depth, 0.8);
+}
+
 TEST(CandidateDetector, EmptyBinGivesNoCandidates) {
   auto& cell = reference_cell();
   CandidateDetector detector({cell.hub_model()}, cell.calibrated_camera(), cell.config.bin);
