@@ -864,6 +864,21 @@ std::size_t Strategy::views_before_tilts(const msg::Candidate& c) const {
   return leans ? 2 : 1;
 }
 
+namespace {
+
+// "tilted -15.0 deg about x", and the angle asked when tilted_camera turned the view back.
+std::string tilt_text(const Tilt& asked, double view_tilt_deg) {
+  const double asked_deg = asked.angle * 180 / std::numbers::pi;
+  const double taken_deg = asked_deg < 0 ? -view_tilt_deg : view_tilt_deg;
+  std::string text = "tilted " + fixed(taken_deg, 1) + " deg about " + asked.axis;
+  if (std::abs(taken_deg - asked_deg) > 0.05) {
+    text += " (turned back from " + fixed(asked_deg, 1) + ": a wall or the workspace)";
+  }
+  return text;
+}
+
+}  // namespace
+
 bool Strategy::fine_view(Output& out, Now now) {
   auto& p = *pick_;
   const auto attempt = p.entry.attempt;
@@ -902,9 +917,8 @@ bool Strategy::fine_view(Output& out, Now now) {
                                180 / 3.14159265358979323846;
   const std::string view =
       along_face ? "along the face's normal, tilted " + fixed(view_tilt_deg, 1) + " deg"
-      : tilt     ? std::string("tilted ") + fixed(tilt->angle * 180 / 3.14159265358979323846, 1) +
-                   " deg about " + tilt->axis
-             : "straight down";
+      : tilt     ? tilt_text(*tilt, view_tilt_deg)
+                 : "straight down";
   set_status("pick " + std::to_string(p.entry.pick_id) + ": fine search, view " +
              std::to_string(attempt) + " (" + view + ")");
   event(out, attempt == 1 ? "fine_search" : "tilt",

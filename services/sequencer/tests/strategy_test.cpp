@@ -549,6 +549,12 @@ TEST(Strategy, ATiltOutOfTheRobotsReachIsSkippedNotSent) {
   const auto fine_views =
       std::count_if(cell.captures.begin(), cell.captures.end(),
                     [](const auto& c) { return c.purpose == msg::CapturePurpose::fine; });
+  const auto with = [&](const std::string& text) {
+    return std::count_if(h.events.begin(), h.events.end(),
+                         [&](const Event& e) { return e.detail.find(text) != std::string::npos; });
+  };
+  EXPECT_GT(with("view 3 tilted -15.0 deg about x"), 0);
+  EXPECT_EQ(with("turned back"), 0) << "out of reach at every angle: skipped, not turned back";
   const auto picks = static_cast<std::ptrdiff_t>(h.records.size());
   EXPECT_EQ(fine_views, picks * (1 + 6)) << "straight, then six of the eight tilts, each pick";
   EXPECT_EQ(std::count_if(h.events.begin(), h.events.end(),
