@@ -48,10 +48,32 @@ function(binpick_add_executable name)
   endforeach()
 endfunction()
 
-# DDS domain ids for tests, handed out here so that no two tests share one and ctest can
-# run them in parallel. 0-9 are left for real cells; ids above 232 overflow the port range
-# (the last id handed out is checked at the end of the top CMakeLists.txt).
-set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN 10)
+# DDS domain ids for tests, handed out here so that ctest can run tests in parallel. 0-9 are
+# left for real cells. Tests stay within 10-101: from 102 up a domain's well-known RTPS ports
+# (7400 + 250 d) lie in Linux's ephemeral port range (32768-60999), where any process's
+# outgoing socket may take one and join two domains (seen on CI: a Cyclone test read the sim
+# of a Fast DDS test on another domain). Once 101 is reached, ids are handed out again from
+# 10, and each test locks the ids it holds so that ctest never runs two tests on one id.
+set(BINPICK_FIRST_TEST_DOMAIN 10)
+set(BINPICK_LAST_TEST_DOMAIN 101)
+set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${BINPICK_FIRST_TEST_DOMAIN})
+
+# binpick_take_domains(test count): `count` consecutive domain ids for `test`, locked for it;
+# sets `domain_base` in the caller.
+function(binpick_take_domains test count)
+  get_property(base GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
+  math(EXPR last "${base} + ${count} - 1")
+  if(last GREATER BINPICK_LAST_TEST_DOMAIN)
+    set(base ${BINPICK_FIRST_TEST_DOMAIN})
+    math(EXPR last "${base} + ${count} - 1")
+  endif()
+  math(EXPR next "${last} + 1")
+  set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
+  foreach(id RANGE ${base} ${last})
+    set_property(TEST ${test} APPEND PROPERTY RESOURCE_LOCK dds_domain_${id})
+  endforeach()
+  set(domain_base ${base} PARENT_SCOPE)
+endfunction()
 
 # binpick_add_test(name SOURCES ... [LIBS ...] LABELS unit|integration|fault
 #                  [NEUTRAL] [CROSS] [DOMAINS n] [TIMEOUT s])
@@ -104,16 +126,11 @@ function(binpick_add_test name)
         set(test_name ${name}.${vendor}-to-${peer})
         set(group cross)
       endif()
-      get_property(base GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
-      math(EXPR next "${base} + ${A_DOMAINS}")
-      if(next GREATER 232)
-        message(FATAL_ERROR "binpick_add_test(${name}): out of DDS domain ids")
-      endif()
-      set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
       add_test(NAME ${test_name} COMMAND ${name}.${vendor})
+      binpick_take_domains(${test_name} ${A_DOMAINS})
       set_tests_properties(${test_name} PROPERTIES
         LABELS "${group};${A_LABELS}" TIMEOUT ${A_TIMEOUT}
-        ENVIRONMENT "${env};BINPICK_PEER_VENDOR=${peer};BINPICK_TEST_DOMAIN_BASE=${base};BINPICK_TEST_DOMAIN_COUNT=${A_DOMAINS}")
+        ENVIRONMENT "${env};BINPICK_PEER_VENDOR=${peer};BINPICK_TEST_DOMAIN_BASE=${domain_base};BINPICK_TEST_DOMAIN_COUNT=${A_DOMAINS}")
     endforeach()
   endforeach()
 endfunction()

@@ -1,6 +1,6 @@
 # The vendor-neutral API (bus.hpp, QoS loading) and one backend library per vendor.
 binpick_add_library(binpick_bus_core
-  SOURCES src/qos_config.cpp src/signal.cpp src/system_limits.cpp
+  SOURCES src/ports.cpp src/qos_config.cpp src/signal.cpp src/system_limits.cpp
   PUBLIC_LIBS binpick_msg binpick_config binpick_log binpick_process Threads::Threads)
 target_include_directories(binpick_bus_core PRIVATE src)
 

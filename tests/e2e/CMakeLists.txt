@@ -18,9 +18,10 @@ endforeach()
 set(data ${CMAKE_BINARY_DIR}/e2e/cell-data)
 # `group` is the label the ctest presets select by: neutral, a vendor, or cross.
 # EXECUTABLE and SUITE: another test program than cell_e2e_test; ENV: more variables; LABEL:
-# fault instead of integration.
+# fault instead of integration; CELL: runs on the fixture's prepared cell, one such test at a
+# time.
 function(e2e_test name filter vendor flavours group)
-  cmake_parse_arguments(A "" "EXECUTABLE;SUITE;LABEL" "ENV" ${ARGN})
+  cmake_parse_arguments(A "CELL" "EXECUTABLE;SUITE;LABEL" "ENV" ${ARGN})
   if(NOT A_LABEL)
     set(A_LABEL integration)
   endif()
@@ -28,10 +29,13 @@ function(e2e_test name filter vendor flavours group)
     set(A_EXECUTABLE cell_e2e_test)
     set(A_SUITE CellEndToEnd)
   endif()
-  get_property(domain GLOBAL PROPERTY BINPICK_NEXT_DOMAIN)
-  math(EXPR next "${domain} + 1")
-  set_property(GLOBAL PROPERTY BINPICK_NEXT_DOMAIN ${next})
   add_test(NAME ${name} COMMAND ${A_EXECUTABLE} --gtest_filter=${A_SUITE}.${filter})
+  binpick_take_domains(${name} 1)
+  set(domain ${domain_base})
+  if(A_CELL)
+    set_property(TEST ${name} PROPERTY FIXTURES_REQUIRED e2e_cell)
+    set_property(TEST ${name} APPEND PROPERTY RESOURCE_LOCK e2e_cell_data)
+  endif()
   set_tests_properties(${name} PROPERTIES LABELS "${group};${A_LABEL};e2e" TIMEOUT 900
     ENVIRONMENT "BINPICK_SOURCE_DIR=${CMAKE_SOURCE_DIR};BINPICK_CONFIG_DIR=${CMAKE_SOURCE_DIR}/config;BINPICK_QOS_FILE=${CMAKE_SOURCE_DIR}/config/qos.yaml;BINPICK_INTERFACES=127.0.0.1;BINPICK_PEERS=127.0.0.1;BINPICK_E2E_TOOL=${CMAKE_BINARY_DIR}/${vendor}/bin/binpick;BINPICK_E2E_DATA=${data};BINPICK_E2E_DOMAIN=${domain};BINPICK_E2E_FLAVOURS=${flavours};${A_ENV}")
 endfunction()
@@ -39,18 +43,12 @@ endfunction()
 e2e_test(cell_e2e_prepare Prepare ${first_vendor} "" neutral)
 set_tests_properties(cell_e2e_prepare PROPERTIES FIXTURES_SETUP e2e_cell)
 foreach(vendor IN LISTS BINPICK_VENDORS)
-  e2e_test(cell_e2e_run.${vendor} FivePartBinEmptied ${vendor} "" ${vendor})
-  set_tests_properties(cell_e2e_run.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
-    RESOURCE_LOCK e2e_cell_data)
+  e2e_test(cell_e2e_run.${vendor} FivePartBinEmptied ${vendor} "" ${vendor} CELL)
 endforeach()
-e2e_test(cell_e2e_eval_bins EvalBinsReportsEveryBinAndPick ${first_vendor} "" neutral)
-set_tests_properties(cell_e2e_eval_bins PROPERTIES FIXTURES_REQUIRED e2e_cell
-  RESOURCE_LOCK e2e_cell_data)
+e2e_test(cell_e2e_eval_bins EvalBinsReportsEveryBinAndPick ${first_vendor} "" neutral CELL)
 if("fastdds" IN_LIST BINPICK_VENDORS AND "cyclonedds" IN_LIST BINPICK_VENDORS)
   e2e_test(cell_e2e_run.split FivePartBinEmptied cyclonedds
-    "camera=fastdds,pose-estimator=fastdds,robot-gateway=fastdds" cross)
-  set_tests_properties(cell_e2e_run.split PROPERTIES FIXTURES_REQUIRED e2e_cell
-    RESOURCE_LOCK e2e_cell_data)
+    "camera=fastdds,pose-estimator=fastdds,robot-gateway=fastdds" cross CELL)
 endif()
 
 # Fault injection (issue 8): every service killed at every phase of a pick, per flavour; peers
@@ -63,16 +61,13 @@ add_dependencies(fault_test cell_e2e_test)
 foreach(vendor IN LISTS BINPICK_VENDORS)
   foreach(service sequencer robot-gateway camera detector pose-estimator grasp-planner)
     e2e_test(fault_kill.${service}.${vendor} KillAtEveryPhase ${vendor} "" ${vendor}
-      EXECUTABLE fault_test SUITE FaultInjection LABEL fault ENV BINPICK_FAULT_SERVICE=${service})
-    set_tests_properties(fault_kill.${service}.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
-      RESOURCE_LOCK e2e_cell_data)
+      EXECUTABLE fault_test SUITE FaultInjection LABEL fault CELL
+      ENV BINPICK_FAULT_SERVICE=${service})
   endforeach()
   e2e_test(fault_freeze_cut.${vendor} PeersFrozenAndLinkCut ${vendor} "" ${vendor}
-    EXECUTABLE fault_test SUITE FaultInjection LABEL fault)
+    EXECUTABLE fault_test SUITE FaultInjection LABEL fault CELL)
   e2e_test(fault_standby.${vendor} AStandbyPairLosesItsFirstInstanceMidRequest ${vendor} ""
-    ${vendor} EXECUTABLE fault_test SUITE FaultInjection LABEL fault)
-  set_tests_properties(fault_freeze_cut.${vendor} fault_standby.${vendor} PROPERTIES
-    FIXTURES_REQUIRED e2e_cell RESOURCE_LOCK e2e_cell_data)
+    ${vendor} EXECUTABLE fault_test SUITE FaultInjection LABEL fault CELL)
 endforeach()
 
 # Two hosts (issue 9): the cell over two network namespaces joined by a veth pair (root; skips
@@ -88,7 +83,6 @@ set(two_hosts_discovery_cyclonedds unicast)
 foreach(vendor IN LISTS BINPICK_VENDORS)
   e2e_test(two_hosts.${vendor} FivePartBinEmptiedAcrossTheLink ${vendor} "" ${vendor}
     EXECUTABLE two_hosts_test SUITE TwoHosts
-    ENV BINPICK_TWO_HOSTS_DISCOVERY=${two_hosts_discovery_${vendor}})
-  set_tests_properties(two_hosts.${vendor} PROPERTIES FIXTURES_REQUIRED e2e_cell
-    RESOURCE_LOCK e2e_cell_data SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+    CELL ENV BINPICK_TWO_HOSTS_DISCOVERY=${two_hosts_discovery_${vendor}})
+  set_tests_properties(two_hosts.${vendor} PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endforeach()

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "binpick/bus/bus.hpp"
+#include "binpick/bus/ports.hpp"
 #include "binpick/log/log.hpp"
 #include "binpick/process/memory.hpp"
 #include "convert.hpp"
@@ -122,6 +123,7 @@ class Domains {
     const std::lock_guard lock(mutex_);
     auto& entry = domains_[domain_id];
     if (entry.users++ > 0) return;
+    warn_if_ports_ephemeral(domain_id, t.max_participants_per_host);
     const auto xml = domain_xml(t);
     entry.handle = dds_create_domain(static_cast<dds_domainid_t>(domain_id), xml.c_str());
     if (entry.handle < 0) {

@@ -18,6 +18,7 @@
 #include <stdexcept>
 
 #include "binpick/bus/bus.hpp"
+#include "binpick/bus/ports.hpp"
 #include "binpick/log/log.hpp"
 #include "binpick/process/memory.hpp"
 #include "binpickPubSubTypes.h"
@@ -161,6 +162,7 @@ class ParticipantImpl {
         }
       }
     }
+    warn_if_ports_ephemeral(options.domain_id, t.max_participants_per_host);
     participant_ =
         fdds::DomainParticipantFactory::get_instance()->create_participant(options.domain_id, pqos);
     if (participant_ == nullptr) {

@@ -14,6 +14,7 @@
 #include <system_error>
 #include <vector>
 
+#include "binpick/bus/ports.hpp"
 #include "binpick/bus/qos.hpp"
 #include "binpick/config/config.hpp"
 #include "binpick/testing/source_tree.hpp"
@@ -343,6 +344,31 @@ TEST(ApplyEnvironment, OverridesTheLoadedFile) {
   const auto qos = load_qos_config(dir.write("qos.yaml", valid_qos));
   EXPECT_EQ(qos.transport.peers, std::vector<std::string>{"127.0.0.1"});
   EXPECT_FALSE(qos.transport.shared_memory);
+}
+
+TEST(DomainPorts, FollowTheRtpsPortMapping) {
+  const auto d0 = domain_ports(0, 32);
+  EXPECT_EQ(d0.first, 7400);
+  EXPECT_EQ(d0.last, 7400 + 11 + 2 * 31);
+  EXPECT_EQ(domain_ports(1, 1).first, 7650);
+  EXPECT_EQ(domain_ports(1, 1).last, 7661);
+}
+
+TEST(DomainPorts, Domains0To101StayBelowLinuxsEphemeralRange) {
+  const PortRange linux_default{32768, 60999};
+  EXPECT_FALSE(overlap(domain_ports(0, 32), linux_default));
+  EXPECT_FALSE(overlap(domain_ports(101, 32), linux_default));
+  EXPECT_TRUE(overlap(domain_ports(102, 32), linux_default));
+  EXPECT_TRUE(overlap(domain_ports(201, 32), linux_default));
+  EXPECT_FALSE(overlap(domain_ports(232, 32), linux_default));  // above it
+}
+
+TEST(DomainPorts, TheKernelsEphemeralRangeIsRead) {
+  const auto r = ephemeral_ports();
+  ASSERT_TRUE(r.has_value());
+  EXPECT_GT(r->first, 1023);
+  EXPECT_LE(r->first, r->last);
+  EXPECT_FALSE(warn_if_ports_ephemeral(0, 32));
 }
 
 }  // namespace
