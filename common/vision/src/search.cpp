@@ -21,6 +21,7 @@ struct Offset {
   int dx = 0, dy = 0;
   float mx = 0, my = 0;
   int index = 0;  // dy * row stride + dx in a direction field: one add per point, not a row lookup
+  int response = 0;  // index + the plane of the direction's bin in DirectionField::responses
 };
 
 // A pose hypothesis on some pyramid level: position in that level's pixels.
@@ -34,12 +35,22 @@ struct Pose {
 // Unit gradient directions of one pyramid level of the search image, zero where the
 // gradient is weaker than the minimum contrast and in a zero border of `pad` pixels (so that
 // model points off the image score 0 and the inner loops need no bounds checks).
+//
+// On a level some model is searched exhaustively on, also the response maps (LINE-2D's,
+// Hinterstoisser et al. 2012): per direction bin, every position's agreement with a model
+// point of that direction, in the same layout, so that a pose's score is one load and add a
+// point. The model's directions are quantised to response_bin_rad, the image's stay exact.
 struct DirectionField {
   cv::Mat nx, ny;
+  // One plane (nx's size) per bin, stacked: over 180 deg with polarity ignored, else 360.
+  cv::Mat responses;
+  int bins = 0;
   int pad = 0;
   int cols = 0, rows = 0;
   const float* at_x(int x, int y) const { return nx.ptr<float>(y + pad) + x + pad; }
   const float* at_y(int x, int y) const { return ny.ptr<float>(y + pad) + x + pad; }
+  // Bin 0's; an Offset's `response` reaches its own bin's.
+  const float* response_at(int x, int y) const { return responses.ptr<float>(y + pad) + x + pad; }
 };
 
 }  // namespace detail
@@ -68,6 +79,9 @@ constexpr int refined_views_per_position = 2;
 constexpr double duplicate_origin_fraction = 0.25;
 // |cos| of the angle between an edge found by the refinement and the model's normal.
 constexpr double min_edge_agreement = 0.9;
+// Response map bins: a model direction is off by at most half of this (cos 5.6 deg = 0.995).
+constexpr double response_bin_rad = CV_PI / 16;
+int response_bins(Polarity polarity) { return polarity == Polarity::ignore ? 16 : 32; }
 
 void validate(const cv::Mat& image, const std::vector<ShapeModel>& models, const SearchOptions& o) {
   auto fail = [](const std::string& problem) {
@@ -126,10 +140,12 @@ float min_contrast_of(const ShapeModel& model, const SearchOptions& o) {
 inline int round_to_int(double v) { return static_cast<int>(v + (v >= 0 ? 0.5 : -0.5)); }
 
 // Point order for early termination: spread over the whole model, so that every partial sum
-// stands for the whole model, not for one side of it that another part may cover.
+// stands for the whole model, not for one side of it that another part may cover. On a field
+// with response maps, each point's bin too.
 void make_offsets(const ModelLevel& level, double angle, double scale, const DirectionField& f,
                   std::vector<Offset>& out) {
   const int row = static_cast<int>(f.nx.step1());
+  const int plane = f.nx.rows * row;
   const double c = std::cos(angle), s = std::sin(angle);
   const std::size_t n = level.points.size();
   // A stride near the golden ratio, coprime with n, visits the trained (row-major) points in an
@@ -143,8 +159,15 @@ void make_offsets(const ModelLevel& level, double angle, double scale, const Dir
     const auto& d = level.directions[i];
     const int dx = round_to_int(scale * (c * p.x - s * p.y));
     const int dy = round_to_int(scale * (s * p.x + c * p.y));
-    out[k] = {dx, dy, static_cast<float>(c * d.x - s * d.y), static_cast<float>(s * d.x + c * d.y),
-              dy * row + dx};
+    const auto mx = static_cast<float>(c * d.x - s * d.y),
+               my = static_cast<float>(s * d.x + c * d.y);
+    int bin = 0;
+    if (f.bins > 0) {
+      double direction = std::atan2(my, mx);
+      if (direction < 0) direction += 2 * CV_PI;
+      bin = static_cast<int>(direction / response_bin_rad + 0.5) % f.bins;
+    }
+    out[k] = {dx, dy, mx, my, dy * row + dx, bin * plane + dy * row + dx};
   }
 }
 
@@ -178,25 +201,38 @@ double level_angle_step(const ModelLevel& level, double scale_max) {
   return std::atan(1.0 / std::max(1.0, level.radius_px * scale_max));
 }
 
-// Score of one pose with early termination: once the points left cannot lift the mean to
-// the threshold (greediness 0), or the mean so far is below it (greediness 1), give up.
+// Early termination: once the points left cannot lift the mean to the threshold
+// (greediness 0), or the mean so far is below it (greediness 1), a pose is given up.
+class Termination {
+ public:
+  Termination(std::size_t points, float min_score, float greediness)
+      : n_(static_cast<float>(points)),
+        slope_((1 - greediness) / n_ + greediness * min_score / n_),
+        offset_((1 - greediness) * (min_score - 1)) {}
+  // `sum`: the agreements of the first `done` points.
+  bool hopeless(float sum, std::size_t done) const {
+    return sum / n_ < offset_ + slope_ * static_cast<float>(done);
+  }
+
+ private:
+  float n_, slope_, offset_;
+};
+
+// Score of one pose with early termination, checked every 8 points (0 when given up).
 float score_pose(const DirectionField& f, const std::vector<Offset>& offsets, int x, int y,
                  bool ignore_polarity, float min_score, float greediness) {
-  const float n = static_cast<float>(offsets.size());
-  const float safe_slope = 1.f / n, greedy_slope = min_score / n;
-  const float slope = (1 - greediness) * safe_slope + greediness * greedy_slope;
-  const float offset = (1 - greediness) * (min_score - 1);
-  float sum = 0;
+  const Termination termination(offsets.size(), min_score, greediness);
   const float* px = f.at_x(x, y);
   const float* py = f.at_y(x, y);
+  float sum = 0;
   for (std::size_t j = 0; j < offsets.size(); ++j) {
     const auto& o = offsets[j];
     const float vx = px[o.index], vy = py[o.index];
     const float d = o.mx * vx + o.my * vy;
     sum += ignore_polarity ? agreement(d, vx * vx + vy * vy, true) : d;
-    if ((j & 7) == 7 && sum / n < offset + slope * static_cast<float>(j + 1)) return 0.f;
+    if ((j & 7) == 7 && termination.hopeless(sum, j + 1)) return 0.f;
   }
-  return sum / n;
+  return sum / static_cast<float>(offsets.size());
 }
 
 }  // namespace
@@ -211,6 +247,7 @@ struct detail::MatcherBuffers {
   cv::Mat explained;  // edges explained by the matches kept so far
   struct Worker {
     std::vector<float> acc, scores, best;  // best: over the poses done, per position
+    std::vector<char> alive;               // per position of a row: still in the race
     std::vector<Offset> offsets;
     std::vector<Pose> candidates;
   };
@@ -227,6 +264,26 @@ ShapeMatcher::ShapeMatcher(ShapeMatcher&&) noexcept = default;
 ShapeMatcher& ShapeMatcher::operator=(ShapeMatcher&&) noexcept = default;
 
 namespace {
+
+// The field's response maps, `bins` of them.
+void fill_responses(DirectionField& f, int bins, Polarity polarity) {
+  f.bins = bins;
+  if (bins == 0) return;
+  f.responses.create(f.nx.rows * bins, f.nx.cols, CV_32F);
+  const bool ignore = polarity == Polarity::ignore;
+  const int n = f.nx.rows * f.nx.cols;  // continuous: created whole
+  const float* nx = f.nx.ptr<float>();
+  const float* ny = f.ny.ptr<float>();
+  for (int bin = 0; bin < bins; ++bin) {
+    const auto mx = static_cast<float>(std::cos(bin * response_bin_rad));
+    const auto my = static_cast<float>(std::sin(bin * response_bin_rad));
+    float* r = f.responses.ptr<float>(bin * f.nx.rows);
+    for (int i = 0; i < n; ++i) {
+      const float d = mx * nx[i] + my * ny[i];
+      r[i] = ignore ? agreement(d, nx[i] * nx[i] + ny[i] * ny[i], true) : d;
+    }
+  }
+}
 
 // Builds the pyramid and its direction fields, padded for the largest model on each level.
 void prepare(const cv::Mat& image, const std::vector<ShapeModel>& models, const SearchOptions& o,
@@ -290,67 +347,57 @@ void prepare(const cv::Mat& image, const std::vector<ShapeModel>& models, const 
         ny[x] = py[x] * inv;
       }
     }
+    const bool exhaustive = std::any_of(models.begin(), models.end(),
+                                        [&](const auto& m) { return m.levels.size() == l + 1; });
+    fill_responses(f, exhaustive ? response_bins(o.polarity) : 0, o.polarity);
   }
 }
 
-// Scores of one (angle, scale) over the window into w.scores (-1 where given up). Dense
-// (SIMD over a row of positions) on the first quarter of the points; a position goes on with
-// the rest only while it can still reach the threshold (greediness as in score_pose), which
-// background positions rarely can.
+// Scores of one (angle, scale) over the window into w.scores (-1 where given up), from the
+// field's response maps. Dense (SIMD over a row of positions) on the first quarter of the
+// points; a position goes on with the rest only while it can still reach the threshold
+// (Termination), which background positions rarely can: one by one, or, while a quarter of
+// the row's positions go on, dense again (SIMD over all costs less than that many gathers).
 void score_window(const DirectionField& f, const std::vector<Offset>& offsets, cv::Rect window,
-                  bool ignore_polarity, float threshold, float greediness, Buffers::Worker& w) {
+                  float threshold, float greediness, Buffers::Worker& w) {
   const int width = window.width;
   const int lanes = cv::v_float32::nlanes;
   const int padded = (width + lanes - 1) / lanes * lanes;
   const std::size_t n = offsets.size();
-  const std::size_t dense = greediness > 0 ? std::min(n, std::max<std::size_t>(8, n / 4)) : n;
-  const float nf = static_cast<float>(n), kf = static_cast<float>(dense);
+  const std::size_t first = greediness > 0 ? std::min(n, std::max<std::size_t>(8, n / 4)) : n;
+  const Termination termination(n, threshold, greediness);
   w.acc.resize(static_cast<std::size_t>(padded));
+  w.alive.resize(static_cast<std::size_t>(width));
+  float* acc = w.acc.data();
   for (int row = 0; row < window.height; ++row) {
     const int y = window.y + row;
+    const auto accumulate = [&](std::size_t from, std::size_t to) {
+      for (std::size_t k = from; k < to; ++k) {
+        const float* r = f.response_at(window.x, y) + offsets[k].response;
+        for (int i = 0; i < padded; i += lanes) {
+          cv::v_store(acc + i, cv::vx_load(acc + i) + cv::vx_load(r + i));
+        }
+      }
+    };
     std::fill(w.acc.begin(), w.acc.end(), 0.f);
-    float* acc = w.acc.data();
-    for (std::size_t k = 0; k < dense; ++k) {
-      const auto& o = offsets[k];
-      const float* px = f.at_x(window.x + o.dx, y + o.dy);
-      const float* py = f.at_y(window.x + o.dx, y + o.dy);
-      const cv::v_float32 mx = cv::vx_setall_f32(o.mx), my = cv::vx_setall_f32(o.my);
-      if (ignore_polarity) {
-        // Accumulates |cos| - 2/pi * edge; rescaled by 1 / (1 - 2/pi) below.
-        const cv::v_float32 random = cv::vx_setall_f32(random_abs_cos);
-        for (int i = 0; i < padded; i += lanes) {
-          const auto vx = cv::vx_load(px + i), vy = cv::vx_load(py + i);
-          const auto d = cv::v_fma(mx, vx, my * vy);
-          const auto edge = cv::v_fma(vx, vx, vy * vy);
-          cv::v_store(acc + i, cv::vx_load(acc + i) + cv::v_abs(d) - random * edge);
-        }
-      } else {
-        for (int i = 0; i < padded; i += lanes) {
-          cv::v_store(acc + i, cv::v_fma(mx, cv::vx_load(px + i),
-                                         cv::v_fma(my, cv::vx_load(py + i), cv::vx_load(acc + i))));
-        }
-      }
-    }
-    float* scores = w.scores.data() + static_cast<std::size_t>(row) * width;
-    const float rescale = ignore_polarity ? 1 / (1 - random_abs_cos) : 1.f;
+    accumulate(0, first);
+    int alive = 0;
     for (int i = 0; i < width; ++i) {
-      const float need = threshold;
-      float sum = acc[i] * rescale;
+      w.alive[static_cast<std::size_t>(i)] = first == n || !termination.hopeless(acc[i], first);
+      alive += w.alive[static_cast<std::size_t>(i)] ? 1 : 0;
+    }
+    const bool dense = 4 * alive >= width;
+    if (dense) accumulate(first, n);
+    float* scores = w.scores.data() + static_cast<std::size_t>(row) * width;
+    for (int i = 0; i < width; ++i) {
       scores[i] = -1;
-      if (dense < n) {
-        // Safe: the rest could add at most 1 each; greedy: the mean so far must hold up.
-        const float safe = need * nf - (nf - kf), greedy = need * kf;
-        if (sum < (1 - greediness) * safe + greediness * greedy) continue;
-        const float* px = f.at_x(window.x + i, y);
-        const float* py = f.at_y(window.x + i, y);
-        for (std::size_t k = dense; k < n; ++k) {
-          const auto& o = offsets[k];
-          const float vx = px[o.index], vy = py[o.index];
-          const float d = o.mx * vx + o.my * vy;
-          sum += ignore_polarity ? agreement(d, vx * vx + vy * vy, true) : d;
-        }
+      if (!w.alive[static_cast<std::size_t>(i)]) continue;
+      float sum = acc[i];
+      if (!dense) {
+        const float* r = f.response_at(window.x + i, y);
+        for (std::size_t k = first; k < n; ++k) sum += r[offsets[k].response];
       }
-      scores[i] = sum / nf;
+      scores[i] = sum / static_cast<float>(n);
       float& best = w.best[static_cast<std::size_t>(row) * width + i];
       best = std::max(best, scores[i]);
     }
@@ -386,7 +433,6 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
   const int poses = static_cast<int>(b.angles.size() * b.scales.size());
   const int threads = std::min(o.threads, poses);
   b.workers.resize(static_cast<std::size_t>(threads));
-  const bool ignore = o.polarity == Polarity::ignore;
   const float threshold = static_cast<float>(std::max(0.3, o.min_score - top_level_slack));
   const int w = window.width, h = window.height;
   auto run = [&](int t) {
@@ -398,8 +444,7 @@ void coarse_candidates(const ShapeModel& model, int model_id, const SearchOption
       const auto ai = static_cast<std::size_t>(p) % b.angles.size();
       const auto si = static_cast<std::size_t>(p) / b.angles.size();
       make_offsets(level, b.angles[ai], b.scales[si], f, worker.offsets);
-      score_window(f, worker.offsets, window, ignore, threshold, static_cast<float>(o.greediness),
-                   worker);
+      score_window(f, worker.offsets, window, threshold, static_cast<float>(o.greediness), worker);
       // Local maxima in position of this (angle, scale); those of neighbouring angles are
       // merged below. Ties go to the first in scan order.
       const float* map = worker.scores.data();
@@ -822,8 +867,18 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
       coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
     }
   }
-  std::sort(b.candidates.begin(), b.candidates.end(),
-            [](const Pose& a, const Pose& c) { return a.score > c.score; });
+  // The budget goes to the most significant candidates, not the highest scores: on clutter a
+  // model's coarse score spreads as 1 / sqrt(its points), so a model with few points on its top
+  // level (a leaning view's) would fill the budget with clutter that outscores other models'
+  // true poses.
+  std::vector<double> significance(models.size());
+  for (std::size_t m = 0; m < models.size(); ++m) {
+    significance[m] = std::sqrt(static_cast<double>(models[m].levels.back().points.size()));
+  }
+  std::sort(b.candidates.begin(), b.candidates.end(), [&](const Pose& a, const Pose& c) {
+    return a.score * significance[static_cast<std::size_t>(a.model)] >
+           c.score * significance[static_cast<std::size_t>(c.model)];
+  });
   const auto budget = static_cast<std::size_t>(options.max_candidates);
   if (b.candidates.size() > budget) b.candidates.resize(budget);
 

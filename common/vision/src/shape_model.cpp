@@ -24,7 +24,7 @@ void sobel_gradients(const cv::Mat& grey, cv::Mat& gx, cv::Mat& gy, GradientScra
 namespace {
 
 constexpr int max_levels = 6;
-constexpr int min_top_points = 24;
+constexpr int min_top_points = 16;
 constexpr float coarse_contrast_decay = 0.75f;
 constexpr float min_top_radius_px = 5.f;
 constexpr int default_max_points_finest = 600;

@@ -436,6 +436,28 @@ TEST(Search, TheCandidateBudgetBoundsThePartsFollowedDownThePyramid) {
   }
 }
 
+TEST(Search, AModelWithFewCoarsePointsDoesNotCrowdAnotherOutOfTheBudget) {
+  // Ten parts of A, searched with A and with B (A's mirror image) trained on one level more,
+  // so that B's coarsest level has a handful of points: its coarse scores spread wide and
+  // its clutter outscores A's true poses (ranked by score, 2 of the 10 parts came through).
+  // The budget holds sixteen candidates; the ten that are A's parts must be among them.
+  const auto truth = ten_parts();
+  const cv::Mat image = testing::with_noise(draw_parts({640, 480}, truth), 4, 7);
+  ModelOptions more_levels{.name = "b"};
+  more_levels.pyramid_levels = static_cast<int>(model_a().levels.size()) + 1;
+  const ShapeModel sparse_b = train(disc_part().mirrored(), more_levels);
+  ASSERT_LT(sparse_b.levels.back().points.size() * 2, model_a().levels.back().points.size());
+  SearchOptions sixteen;
+  sixteen.max_candidates = 16;
+  const auto matches = find_shape_models(image, {sparse_b, model_a()}, sixteen);
+  for (const auto& t : truth) {
+    const Match* m = nearest(matches, t);
+    ASSERT_NE(m, nullptr) << describe(t);
+    EXPECT_EQ(m->model_id, 1) << describe(*m) << " / " << describe(t);
+    EXPECT_LE(position_error_px(*m, t), position_bound_px) << describe(*m) << " / " << describe(t);
+  }
+}
+
 TEST(Search, OverlappingPartsAreBothKept) {
   // Two parts 55 px apart (radius 40): the second lies over the first and hides a quarter of
   // its rim. Their outlines only cross, so they share few edges.

@@ -265,12 +265,12 @@ TEST(CandidateDetector, CandidatesInSeededPilesLieOnParts) {
 // below its overview, beyond the reference cell's 0.9-1.5 m (its surface was empty, so a bin
 // with two discs the detector missed ended "bin empty").
 TEST(CandidateDetector, TheOverviewSurfaceSpansTheCellsBin) {
-  const auto reference = cell::load_cell_config(config::default_config_path("cell.yaml"));
+  const auto reference = cell::load_cell_config(testkit::source_path("config/cell.yaml"));
   const auto o = detector::with_cell_depth_range(detector::overview_surface_options(), reference);
   EXPECT_NEAR(o.min_depth, 0.9, 1e-9);
   EXPECT_NEAR(o.max_depth, 1.5, 1e-9);
   const auto disc_cell =
-      cell::load_cell_config(config::default_config_path("brake-disc-cell/cell.yaml"));
+      cell::load_cell_config(testkit::source_path("config/brake-disc-cell/cell.yaml"));
   const auto d = detector::with_cell_depth_range(detector::overview_surface_options(), disc_cell);
   EXPECT_NEAR(d.min_depth, 1.6, 1e-9);
   EXPECT_NEAR(d.max_depth, 2.2, 1e-9);

@@ -61,7 +61,7 @@ struct ShapeModel {
 // Training parameters; 0 means automatic.
 struct ModelOptions {
   std::string name;
-  int pyramid_levels = 0;      // automatic: coarsest level keeps >= ~24 points and radius >= 6 px
+  int pyramid_levels = 0;      // automatic: coarsest level keeps >= 16 points and radius >= 5 px
   double contrast = 0;         // automatic: from the region's gradient histogram
   double min_contrast = 0;     // automatic: contrast / 3, at least 5 grey/px
   double angle_step_deg = 0;   // automatic: atan(1 / radius) on the finest level
