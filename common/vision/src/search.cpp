@@ -79,6 +79,8 @@ constexpr int refined_views_per_position = 2;
 constexpr double duplicate_origin_fraction = 0.25;
 // |cos| of the angle between an edge found by the refinement and the model's normal.
 constexpr double min_edge_agreement = 0.9;
+// A model with fewer points on its coarsest level has its coarse candidates discounted.
+constexpr double sparse_top_points = 32;
 // Response map bins: a model direction is off by at most half of this (cos 5.6 deg = 0.995).
 constexpr double response_bin_rad = CV_PI / 16;
 int response_bins(Polarity polarity) { return polarity == Polarity::ignore ? 16 : 32; }
@@ -165,7 +167,7 @@ void make_offsets(const ModelLevel& level, double angle, double scale, const Dir
     if (f.bins > 0) {
       double direction = std::atan2(my, mx);
       if (direction < 0) direction += 2 * CV_PI;
-      bin = static_cast<int>(direction / response_bin_rad + 0.5) % f.bins;
+      bin = static_cast<int>(std::lround(direction / response_bin_rad)) % f.bins;
     }
     out[k] = {dx, dy, mx, my, dy * row + dx, bin * plane + dy * row + dx};
   }
@@ -383,8 +385,9 @@ void score_window(const DirectionField& f, const std::vector<Offset>& offsets, c
     accumulate(0, first);
     int alive = 0;
     for (int i = 0; i < width; ++i) {
-      w.alive[static_cast<std::size_t>(i)] = first == n || !termination.hopeless(acc[i], first);
-      alive += w.alive[static_cast<std::size_t>(i)] ? 1 : 0;
+      const bool in_race = first == n || !termination.hopeless(acc[i], first);
+      w.alive[static_cast<std::size_t>(i)] = in_race ? 1 : 0;
+      alive += in_race ? 1 : 0;
     }
     const bool dense = 4 * alive >= width;
     if (dense) accumulate(first, n);
@@ -867,13 +870,15 @@ std::vector<Match> ShapeMatcher::find(const cv::Mat& image, const std::vector<Sh
       coarse_candidates(models[m], static_cast<int>(m), options, roi, b);
     }
   }
-  // The budget goes to the most significant candidates, not the highest scores: on clutter a
-  // model's coarse score spreads as 1 / sqrt(its points), so a model with few points on its top
-  // level (a leaning view's) would fill the budget with clutter that outscores other models'
-  // true poses.
+  // The budget goes to the best candidates, a sparse model's discounted: on clutter a model's
+  // coarse score spreads as 1 / sqrt(its points), so a model with few points on its top level
+  // (a leaning view's) would fill the budget with clutter that outscores other models' true
+  // poses. Among models with enough points the score alone ranks (ranking them all by
+  // significance cost the brake discs 10 of 120 parts, measured).
   std::vector<double> significance(models.size());
   for (std::size_t m = 0; m < models.size(); ++m) {
-    significance[m] = std::sqrt(static_cast<double>(models[m].levels.back().points.size()));
+    const auto points = static_cast<double>(models[m].levels.back().points.size());
+    significance[m] = std::sqrt(std::min(1.0, points / sparse_top_points));
   }
   std::sort(b.candidates.begin(), b.candidates.end(), [&](const Pose& a, const Pose& c) {
     return a.score * significance[static_cast<std::size_t>(a.model)] >
