@@ -13,6 +13,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "binpick/bus/bus.hpp"
 #include "binpick/process/child.hpp"
@@ -74,6 +75,11 @@ class GatewayProcess : public ::testing::Test {
         testkit::binary_path(bus::Participant::vendor(), "bin", "binpick-robot-gateway"), args);
     ASSERT_TRUE(wait_state([](const msg::RobotState& s) { return s.connected; }, 20s))
         << "the gateway never reported a controller link";
+    // Its state reaching us says nothing of our commands reaching it: a command written before
+    // its reader matched ours is lost (seen on CI: the first move never started).
+    const auto deadline = Clock::now() + 10s;
+    while (commands_.matched() < 1 && Clock::now() < deadline) std::this_thread::sleep_for(20ms);
+    ASSERT_GE(commands_.matched(), 1) << "the gateway never subscribed to our commands";
   }
 
   std::string settings() const {
