@@ -1,5 +1,6 @@
 #include "binpick/bus/ports.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <fstream>
 
